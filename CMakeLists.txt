@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.20)
+project(parallax VERSION 0.1.0 DESCRIPTION "Header-only C++20 toolkit for vision-based drone navigation" LANGUAGES CXX)
+
+# Header-only: the library is an INTERFACE target; tests, examples and benches are opt-in programs.
+option(PARALLAX_BUILD_TESTS "Build the doctest suite" ${PROJECT_IS_TOP_LEVEL})
+option(PARALLAX_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
+option(PARALLAX_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(PARALLAX_NATIVE "Build examples and benches with -march=native" ON)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# Debian's xsimd 8.1 CMake target names a nonexistent 'xtl' library, so xsimd is found as headers.
+find_path(PARALLAX_XSIMD_INCLUDE_DIR xsimd/xsimd.hpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_path(PARALLAX_STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
+
+add_library(parallax INTERFACE)
+add_library(parallax::parallax ALIAS parallax)
+target_include_directories(parallax INTERFACE
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(parallax SYSTEM INTERFACE $<BUILD_INTERFACE:${PARALLAX_STB_INCLUDE_DIR}> $<BUILD_INTERFACE:${PARALLAX_XSIMD_INCLUDE_DIR}>)
+target_compile_features(parallax INTERFACE cxx_std_20)
+# Eigen must not start threads of its own: parallax cuts work across its own pool.
+target_compile_definitions(parallax INTERFACE EIGEN_DONT_PARALLELIZE)
+target_link_libraries(parallax INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS parallax EXPORT parallaxTargets)
+install(EXPORT parallaxTargets NAMESPACE parallax:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/parallax)
+configure_package_config_file(cmake/parallaxConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/parallaxConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/parallax)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/parallaxConfigVersion.cmake COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/parallaxConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/parallaxConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/parallax)
+configure_file(cmake/parallax.pc.in ${CMAKE_CURRENT_BINARY_DIR}/parallax.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/parallax.pc DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
+
+set(PARALLAX_WARNINGS -Wall -Wextra)
+set(PARALLAX_FAST_FLAGS -O3)
+if(PARALLAX_NATIVE)
+    list(APPEND PARALLAX_FAST_FLAGS -march=native)
+endif()
+
+if(PARALLAX_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+endif()
+if(PARALLAX_BUILD_EXAMPLES)
+    add_subdirectory(examples)
+endif()
+if(PARALLAX_BUILD_BENCH)
+    add_subdirectory(bench)
+endif()

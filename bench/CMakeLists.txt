@@ -1,0 +1,18 @@
+# Every bench/<concern>/<name>_bench.cpp is one program, built with native optimisation.
+# Baselines are optional: OpenBLAS and OpenCV when installed (PyTorch runs from the bench scripts).
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+    pkg_check_modules(PARALLAX_OPENBLAS QUIET IMPORTED_TARGET openblas)
+endif()
+file(GLOB_RECURSE PARALLAX_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(src ${PARALLAX_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE parallax::parallax)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
+    if(PARALLAX_OPENBLAS_FOUND)
+        target_link_libraries(${name} PRIVATE PkgConfig::PARALLAX_OPENBLAS)
+        target_compile_definitions(${name} PRIVATE PARALLAX_HAVE_OPENBLAS=1)
+    endif()
+endforeach()

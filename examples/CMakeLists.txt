@@ -1,0 +1,8 @@
+# Every examples/<story>.cpp is one program, built with native optimisation.
+file(GLOB PARALLAX_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src ${PARALLAX_EXAMPLE_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE parallax::parallax)
+    target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
+endforeach()

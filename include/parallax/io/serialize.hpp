@@ -1,0 +1,163 @@
+// parallax/io/serialize.hpp: a layer's parameters and buffers to and from a binary stream.
+//
+// Each tensor is written as (name, dtype, rank, dims, data), found again by name and checked by
+// shape on load, so a reordered or renamed layer is an error, never a silent mix-up. Checkpoints
+// (io/checkpoint.hpp) wrap this record stream with a header, metadata and a checksum.
+//   std::stringstream s; parallax::io::save_state(net, s); parallax::io::load_state(other, s, "memory");
+#pragma once
+
+#include "parallax/autodiff/param.hpp"
+#include "parallax/io/error.hpp"
+#include "parallax/layers/concepts.hpp"
+
+#include <cstdint>
+#include <cstring>
+#include <istream>
+#include <map>
+#include <ostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace parallax::io {
+
+// One tensor, as stored: the dims of one sample (a Param's shape, a buffer's shape).
+struct Record {
+    std::string name;
+    std::uint8_t dtype = 0;  // 0 = float32, 1 = float64
+    std::vector<std::uint64_t> dims;
+    std::vector<char> bytes;
+};
+
+template <class T>
+constexpr std::uint8_t dtype_code()
+{
+    static_assert(std::is_same_v<T, float> || std::is_same_v<T, double>, "parallax::io: only float and double tensors are stored");
+    return std::is_same_v<T, float> ? 0 : 1;
+}
+
+namespace detail {
+template <class V>
+void put(std::ostream& os, const V& v) { os.write(reinterpret_cast<const char*>(&v), sizeof(V)); }
+template <class V>
+V get(std::istream& is, std::string_view source)
+{
+    V v{};
+    if (!is.read(reinterpret_cast<char*>(&v), sizeof(V))) throw Error("truncated", source, "the data ends inside a tensor record");
+    return v;
+}
+
+template <class X>
+auto& tensor_of(X& x)
+{
+    if constexpr (is_param<std::remove_cvref_t<X>>::value) return x.value;
+    else return x;
+}
+}  // namespace detail
+
+// Every parameter, then every buffer, as records (names of buffers are unique by construction).
+template <class L>
+std::vector<Record> collect_state(L& layer)
+{
+    std::vector<Record> out;
+    auto add = [&](std::string_view name, auto& x) {
+        auto& t = detail::tensor_of(x);
+        using Tn = std::remove_cvref_t<decltype(t)>;
+        using T = typename Tn::value_type;
+        Record r;
+        r.name = std::string(name);
+        r.dtype = dtype_code<T>();
+        for (auto d : Tn::shape::dims) r.dims.push_back(d);
+        r.bytes.resize(t.size() * sizeof(T));
+        std::memcpy(r.bytes.data(), t.data(), r.bytes.size());
+        out.push_back(std::move(r));
+    };
+    layer.visit_parameters(add);
+    parallax::visit_buffers(layer, add);
+    return out;
+}
+
+// Puts records back by name; every tensor of the layer must be found with its exact shape.
+template <class L>
+void restore_state(L& layer, const std::vector<Record>& records, std::string_view source)
+{
+    std::map<std::string, const Record*, std::less<>> by_name;
+    for (const auto& r : records) by_name[r.name] = &r;
+    auto take = [&](std::string_view name, auto& x) {
+        auto& t = detail::tensor_of(x);
+        using Tn = std::remove_cvref_t<decltype(t)>;
+        using T = typename Tn::value_type;
+        auto it = by_name.find(name);
+        if (it == by_name.end()) throw Error("missing", source, "no tensor named '" + std::string(name) + "'");
+        const Record& r = *it->second;
+        std::vector<std::uint64_t> want(Tn::shape::dims.begin(), Tn::shape::dims.end());
+        if (r.dims != want || r.dtype != dtype_code<T>() || r.bytes.size() != t.size() * sizeof(T)) {
+            std::string got, exp;
+            for (auto d : r.dims) got += (got.empty() ? "" : ", ") + std::to_string(d);
+            for (auto d : want) exp += (exp.empty() ? "" : ", ") + std::to_string(d);
+            throw Error("shape", source, "tensor '" + std::string(name) + "' has shape (" + got + ") dtype " +
+                                             std::to_string(r.dtype) + ", the layer expects (" + exp + ") dtype " +
+                                             std::to_string(dtype_code<T>()));
+        }
+        std::memcpy(t.data(), r.bytes.data(), r.bytes.size());
+    };
+    layer.visit_parameters(take);
+    parallax::visit_buffers(layer, take);
+}
+
+inline void write_records(std::ostream& os, const std::vector<Record>& records)
+{
+    detail::put<std::uint64_t>(os, records.size());
+    for (const auto& r : records) {
+        detail::put<std::uint32_t>(os, static_cast<std::uint32_t>(r.name.size()));
+        os.write(r.name.data(), static_cast<std::streamsize>(r.name.size()));
+        detail::put<std::uint8_t>(os, r.dtype);
+        detail::put<std::uint32_t>(os, static_cast<std::uint32_t>(r.dims.size()));
+        for (auto d : r.dims) detail::put<std::uint64_t>(os, d);
+        detail::put<std::uint64_t>(os, r.bytes.size());
+        os.write(r.bytes.data(), static_cast<std::streamsize>(r.bytes.size()));
+    }
+}
+
+// Reads what write_records wrote; `limit` bounds every length so damaged data cannot make it allocate wildly.
+inline std::vector<Record> read_records(std::istream& is, std::string_view source, std::uint64_t limit = std::uint64_t{1} << 34)
+{
+    const auto n = detail::get<std::uint64_t>(is, source);
+    if (n > (1u << 24)) throw Error("format", source, "implausible tensor count " + std::to_string(n));
+    std::vector<Record> out(n);
+    for (auto& r : out) {
+        const auto len = detail::get<std::uint32_t>(is, source);
+        if (len > 4096) throw Error("format", source, "implausible tensor name length " + std::to_string(len));
+        r.name.resize(len);
+        if (!is.read(r.name.data(), len)) throw Error("truncated", source, "the data ends inside a tensor name");
+        r.dtype = detail::get<std::uint8_t>(is, source);
+        if (r.dtype > 1) throw Error("format", source, "tensor '" + r.name + "' has unknown dtype " + std::to_string(r.dtype));
+        const auto rank = detail::get<std::uint32_t>(is, source);
+        if (rank > 8) throw Error("format", source, "tensor '" + r.name + "' has implausible rank " + std::to_string(rank));
+        std::uint64_t elems = 1;
+        for (std::uint32_t k = 0; k < rank; ++k) {
+            r.dims.push_back(detail::get<std::uint64_t>(is, source));
+            elems *= r.dims.back();
+        }
+        const auto bytes = detail::get<std::uint64_t>(is, source);
+        if (bytes > limit || bytes != elems * (r.dtype == 0 ? 4 : 8))
+            throw Error("format", source, "tensor '" + r.name + "' declares " + std::to_string(bytes) + " bytes for its shape");
+        r.bytes.resize(bytes);
+        if (!is.read(r.bytes.data(), static_cast<std::streamsize>(bytes)))
+            throw Error("truncated", source, "the data ends inside tensor '" + r.name + "'");
+    }
+    return out;
+}
+
+template <class L>
+void save_state(L& layer, std::ostream& os)
+{
+    write_records(os, collect_state(layer));
+}
+template <class L>
+void load_state(L& layer, std::istream& is, std::string_view source)
+{
+    restore_state(layer, read_records(is, source), source);
+}
+
+}  // namespace parallax::io
