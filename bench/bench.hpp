@@ -1,0 +1,87 @@
+// bench/bench.hpp: the tiny timer every parallax bench uses (cf. xsimd's pico_bench).
+//
+// `median_seconds(runs, f)` runs f once to warm caches, then `runs` times, and returns the median
+// wall time. `machine()` names the CPU and compiler so every printed table says where it was made.
+//   double s = bench::median_seconds(7, [&] { kernel(); });
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace bench {
+
+template <class F>
+double median_seconds(int runs, F&& f)
+{
+    f();
+    std::vector<double> t;
+    for (int i = 0; i < runs; ++i) {
+        const auto a = std::chrono::steady_clock::now();
+        f();
+        const auto b = std::chrono::steady_clock::now();
+        t.push_back(std::chrono::duration<double>(b - a).count());
+    }
+    std::sort(t.begin(), t.end());
+    return t[t.size() / 2];
+}
+
+// Repeat f until at least `min_seconds` pass, so short kernels are timed over many calls.
+template <class F>
+double median_seconds_per_call(int runs, double min_seconds, F&& f)
+{
+    int reps = 1;
+    for (;;) {
+        const auto a = std::chrono::steady_clock::now();
+        for (int i = 0; i < reps; ++i) f();
+        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+        if (s >= min_seconds / runs || reps > (1 << 20)) break;
+        reps *= 2;
+    }
+    return median_seconds(runs, [&] { for (int i = 0; i < reps; ++i) f(); }) / reps;
+}
+
+inline std::string cpu_model()
+{
+    std::ifstream in("/proc/cpuinfo");
+    std::string line;
+    while (std::getline(in, line))
+        if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+    return "unknown CPU";
+}
+
+inline std::string compiler()
+{
+#if defined(__clang__)
+    return "clang " __clang_version__;
+#elif defined(__GNUC__)
+    return "gcc " __VERSION__;
+#else
+    return "unknown compiler";
+#endif
+}
+
+inline std::string simd()
+{
+#if defined(__AVX512F__)
+    return "AVX-512";
+#elif defined(__AVX2__)
+    return "AVX2";
+#elif defined(__ARM_NEON)
+    return "NEON";
+#else
+    return "scalar/SSE2";
+#endif
+}
+
+inline void print_machine(const char* what)
+{
+    std::printf("# %s\n# machine: %s, %u hardware threads; compiler: %s; compiled for %s\n", what, cpu_model().c_str(),
+                std::thread::hardware_concurrency(), compiler().c_str(), simd().c_str());
+}
+
+}  // namespace bench

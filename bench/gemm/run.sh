@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Runs bench/gemm twice: OpenBLAS as this environment configures it, and with its CPU detection free
+# (OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset for that command alone), which is the bar.
+set -euo pipefail
+bin=${1:-build/bench/gemm_bench}
+echo "== OpenBLAS as the environment sets it"
+"$bin"
+echo "== OpenBLAS with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset"
+env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$bin"
