@@ -1,0 +1,102 @@
+#!/usr/bin/python3
+"""PyTorch baseline for bench/attention: the thesis code's WindowAttention (timm-style Swin) per stage shape.
+
+Reads lines "name H W C heads window shift batch" on stdin, prints "name fwd_seconds fwdbwd_seconds"
+(median of runs). Run with /usr/bin/python3 (Debian's python3-torch)."""
+import sys, time, statistics
+import torch
+import torch.nn as nn
+
+
+class WindowAttention(nn.Module):
+    def __init__(self, dim, ws, heads):
+        super().__init__()
+        self.ws, self.heads = ws, heads
+        self.scale = (dim // heads) ** -0.5
+        self.relative_position_bias_table = nn.Parameter(torch.randn((2 * ws - 1) ** 2, heads) * 0.02)
+        coords = torch.stack(torch.meshgrid(torch.arange(ws), torch.arange(ws), indexing="ij")).flatten(1)
+        rel = (coords[:, :, None] - coords[:, None, :]).permute(1, 2, 0).contiguous()
+        rel[:, :, 0] += ws - 1
+        rel[:, :, 1] += ws - 1
+        rel[:, :, 0] *= 2 * ws - 1
+        self.register_buffer("relative_position_index", rel.sum(-1))
+        self.qkv = nn.Linear(dim, dim * 3)
+        self.proj = nn.Linear(dim, dim)
+
+    def forward(self, x, mask):
+        B_, N, C = x.shape
+        qkv = self.qkv(x).reshape(B_, N, 3, self.heads, C // self.heads).permute(2, 0, 3, 1, 4)
+        q, k, v = qkv[0] * self.scale, qkv[1], qkv[2]
+        attn = q @ k.transpose(-2, -1)
+        bias = self.relative_position_bias_table[self.relative_position_index.view(-1)].view(N, N, -1).permute(2, 0, 1)
+        attn = attn + bias.unsqueeze(0)
+        if mask is not None:
+            nW = mask.shape[0]
+            attn = attn.view(B_ // nW, nW, self.heads, N, N) + mask.unsqueeze(1).unsqueeze(0)
+            attn = attn.view(-1, self.heads, N, N)
+        attn = attn.softmax(-1)
+        x = (attn @ v).transpose(1, 2).reshape(B_, N, C)
+        return self.proj(x)
+
+
+def block_attention(attn, x, H, W, ws, shift, mask):
+    B, L, C = x.shape
+    x = x.view(B, H, W, C)
+    if shift:
+        x = torch.roll(x, (-shift, -shift), (1, 2))
+    w = x.view(B, H // ws, ws, W // ws, ws, C).permute(0, 1, 3, 2, 4, 5).reshape(-1, ws * ws, C)
+    w = attn(w, mask)
+    x = w.view(B, H // ws, W // ws, ws, ws, C).permute(0, 1, 3, 2, 4, 5).reshape(B, H, W, C)
+    if shift:
+        x = torch.roll(x, (shift, shift), (1, 2))
+    return x.reshape(B, L, C)
+
+
+def make_mask(H, W, ws, shift):
+    if not shift:
+        return None
+    img = torch.zeros(1, H, W, 1)
+    cnt = 0
+    for h in (slice(0, -ws), slice(-ws, -shift), slice(-shift, None)):
+        for w in (slice(0, -ws), slice(-ws, -shift), slice(-shift, None)):
+            img[:, h, w, :] = cnt
+            cnt += 1
+    m = img.view(1, H // ws, ws, W // ws, ws, 1).permute(0, 1, 3, 2, 4, 5).reshape(-1, ws * ws)
+    m = m.unsqueeze(1) - m.unsqueeze(2)
+    return m.masked_fill(m != 0, -100.0).masked_fill(m == 0, 0.0)
+
+
+def median(runs, f):
+    f()
+    t = []
+    for _ in range(runs):
+        a = time.perf_counter()
+        f()
+        t.append(time.perf_counter() - a)
+    return statistics.median(t)
+
+
+def main():
+    torch.set_num_threads(int(sys.argv[1]) if len(sys.argv) > 1 else 1)
+    runs = int(sys.argv[2]) if len(sys.argv) > 2 else 5
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        fields = line.split()
+        name = " ".join(fields[:-7])  # names may hold spaces; the last 7 fields are numbers
+        H, W, C, heads, ws, shift, B = map(int, fields[-7:])
+        attn = WindowAttention(C, ws, heads)
+        mask = make_mask(H, W, ws, shift)
+        x = torch.randn(B, H * W, C, requires_grad=True)
+        with torch.no_grad():
+            fwd = median(runs, lambda: block_attention(attn, x, H, W, ws, shift, mask))
+
+        def step():
+            y = block_attention(attn, x, H, W, ws, shift, mask)
+            y.backward(torch.ones_like(y))
+        fb = median(runs, step)
+        print(name, fwd, fb, flush=True)
+
+
+if __name__ == "__main__":
+    main()
