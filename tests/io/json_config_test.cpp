@@ -1,0 +1,157 @@
+#include "parallax/io/json_config.hpp"
+
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <string>
+
+namespace fs = std::filesystem;
+using namespace parallax;
+
+namespace {
+struct Optim {
+    float lr = 3e-4f;
+    double beta2 = 0.999;
+    std::array<double, 2> betas{0.9, 0.999};
+    template <class V>
+    void fields(V& v) { v("lr", lr); v("beta2", beta2); v("betas", betas); }
+};
+struct Env {
+    int n = 8;
+    bool render = false;
+    template <class V>
+    void fields(V& v) { v("n", n); v("render", render); }
+};
+struct TrainConfig {
+    std::string name = "run";
+    std::uint64_t steps = 1000;
+    int seed = -1;
+    bool aux = true;
+    std::vector<int> channels{32, 64};
+    fs::path out = "runs/default";
+    Optim optim;
+    Env env;
+    template <class V>
+    void fields(V& v)
+    {
+        v("name", name); v("steps", steps); v("seed", seed); v("aux", aux);
+        v("channels", channels); v("out", out); v("optim", optim); v("env", env);
+    }
+};
+
+constexpr std::string_view defaults = R"({
+    // embedded defaults: comments are allowed
+    "name": "nav", "steps": 5000,
+    "optim": {"lr": 1e-3}
+})";
+
+std::string error_of(auto&& f, std::string* id = nullptr)
+{
+    try {
+        f();
+    } catch (const io::Error& e) {
+        if (id) *id = e.id();
+        return e.what();
+    }
+    return "no error";
+}
+
+struct TempDir {
+    fs::path path;
+    TempDir() : path(fs::temp_directory_path() / ("parallax_json_config_test_" + std::to_string(::getpid()))) { fs::create_directories(path); }
+    ~TempDir() { fs::remove_all(path); }
+};
+}  // namespace
+
+TEST_CASE("json_config: embedded defaults override only what they name")
+{
+    const auto c = io::config_from_string<TrainConfig>(defaults);
+    CHECK(c.name == "nav");
+    CHECK(c.steps == 5000);
+    CHECK(c.optim.lr == 1e-3f);
+    CHECK(c.optim.beta2 == 0.999);  // missing keys keep the struct's defaults
+    CHECK(c.seed == -1);
+    CHECK(c.channels == std::vector<int>{32, 64});
+    CHECK(c.env.n == 8);
+}
+
+TEST_CASE("json_config: wrong types and unknown keys are rejected by dotted path")
+{
+    std::string id;
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"optim": {"lr": "fast"}})"); }, &id) ==
+          "[parallax.io.type] embedded config: optim.lr: expected a number, got a string (\"fast\")");
+    CHECK(id == "type");
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"optim": {"lrr": 1}})"); }, &id) ==
+          "[parallax.io.unknown_key] embedded config: unknown key 'optim.lrr' (did you mean 'optim.lr'?)");
+    CHECK(id == "unknown_key");
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"zzzzzz": 1})"); }).find("known keys here: name steps seed") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"steps": 1.5})"); }).find("steps: expected an integer, got a number (1.5)") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"steps": -3})"); }).find("steps: expected an integer in [0, ") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"seed": 1e12})"); }).find("seed: expected an integer in [-2147483648, 2147483647]") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"aux": 1})"); }).find("aux: expected a boolean, got a number (1)") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"channels": [1, "x"]})"); }).find("channels[1]: expected an integer, got a string") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"optim": {"betas": [0.9]}})"); }).find("optim.betas: expected an array of 2 elements, got 1") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"env": 3})"); }).find("env: expected an object, got a number (3)") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"([1, 2])"); }).find("(top level): expected an object, got an array") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"steps": 10,})"); }, &id).find("invalid JSON: ") != std::string::npos);
+    CHECK(id == "format");
+    // Integral doubles are accepted for integers (1e5 steps).
+    CHECK(io::config_from_string<TrainConfig>(R"({"steps": 1e5})").steps == 100000);
+}
+
+TEST_CASE("json_config: the effective config round-trips through JSON and a file")
+{
+    TempDir dir;
+    auto c = io::config_from_string<TrainConfig>(defaults);
+    c.channels = {1, 2, 3};
+    c.env.render = true;
+    c.out = "runs/x";
+    const auto j = io::to_json(c);
+    CHECK(j.dump() ==
+          R"({"name":"nav","steps":5000,"seed":-1,"aux":true,"channels":[1,2,3],"out":"runs/x",)"
+          R"("optim":{"lr":0.001,"beta2":0.999,"betas":[0.9,0.999]},"env":{"n":8,"render":true}})");
+    const fs::path p = dir.path / "effective.json";
+    io::save_config(c, p);
+    const auto back = io::load_config<TrainConfig>(p);
+    CHECK(io::to_json(back) == j);
+
+    std::string id;
+    const std::string err = error_of([&] { io::load_config<TrainConfig>(dir.path / "missing.json"); }, &id);
+    CHECK(id == "open");
+    CHECK(err.find("missing.json") != std::string::npos);
+    io::write_file_atomic(dir.path / "bad.json", std::string_view(R"({"env": {"n": "four"}})"));
+    CHECK(error_of([&] { io::load_config<TrainConfig>(dir.path / "bad.json"); }) ==
+          "[parallax.io.type] " + (dir.path / "bad.json").string() + ": env.n: expected an integer, got a string (\"four\")");
+}
+
+TEST_CASE("json_config: command-line overrides use the same schema")
+{
+    TempDir dir;
+    io::write_file_atomic(dir.path / "c.json", std::string_view(R"({"steps": 7, "env": {"n": 2}})"));
+    const std::string cfg_path = (dir.path / "c.json").string();
+    auto c = io::config_from_string<TrainConfig>(defaults);
+    const char* argv[] = {"prog", "--optim.lr=1e-4", "--steps", "100", "--name", "my run", "--env.render", "data_dir",
+                          "--channels=[8,16]", "--config", cfg_path.c_str(), "--aux=false", "--", "--not-an-option"};
+    const auto cl = io::apply_command_line(c, static_cast<int>(std::size(argv)), argv);
+    CHECK(c.optim.lr == 1e-4f);
+    CHECK(c.steps == 100);        // the override wins over the --config file, wherever it appears
+    CHECK(c.env.n == 2);          // from the file
+    CHECK(c.name == "my run");    // strings need no quotes
+    CHECK(c.env.render == true);  // a bool flag alone means true
+    CHECK(c.aux == false);
+    CHECK(c.channels == std::vector<int>{8, 16});
+    CHECK(cl.positional == std::vector<std::string>{"data_dir", "--not-an-option"});
+    CHECK(!cl.help);
+
+    std::string id;
+    auto run = [&](std::vector<const char*> a) {
+        a.insert(a.begin(), "prog");
+        return error_of([&] { io::apply_command_line(c, static_cast<int>(a.size()), a.data()); }, &id);
+    };
+    CHECK(run({"--optim.lrr=1"}) == "[parallax.io.unknown_key] command line: unknown key 'optim.lrr' (did you mean 'optim.lr'?)");
+    CHECK(run({"--optim.lr=abc"}) == "[parallax.io.type] command line: optim.lr: expected a number, got a string (\"abc\")");
+    CHECK(run({"--steps.x=1"}).find("unknown key 'steps.x'") != std::string::npos);
+    CHECK(run({"--steps"}).find("option '--steps' needs a value") != std::string::npos);
+    CHECK(id == "format");
+    CHECK(run({"--help"}) == "no error");
+}
