@@ -6,6 +6,18 @@ option(PARALLAX_BUILD_TESTS "Build the doctest suite" ${PROJECT_IS_TOP_LEVEL})
 option(PARALLAX_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
 option(PARALLAX_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(PARALLAX_NATIVE "Build examples and benches with -march=native" ON)
+option(PARALLAX_WERROR "Treat warnings in parallax's own tests, examples and benches as errors (CI turns it on)" OFF)
+# -O1 compiles the test TUs ~20% faster than -O2 with GCC 12 and still runs the grad checks quickly;
+# the CI machine has 2 cores, so compile time is the budget that matters.
+set(PARALLAX_TEST_OPT "-O1" CACHE STRING "Optimisation flag for the test programs")
+
+# ccache speeds up rebuilds when it is installed; it is never required.
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+    find_program(PARALLAX_CCACHE ccache)
+    if(PARALLAX_CCACHE)
+        set(CMAKE_CXX_COMPILER_LAUNCHER ${PARALLAX_CCACHE})
+    endif()
+endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -14,6 +26,7 @@ find_path(PARALLAX_XSIMD_INCLUDE_DIR xsimd/xsimd.hpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_path(PARALLAX_STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
 
+include(GNUInstallDirs)  # before the targets: INSTALL_INTERFACE below uses CMAKE_INSTALL_INCLUDEDIR
 add_library(parallax INTERFACE)
 add_library(parallax::parallax ALIAS parallax)
 target_include_directories(parallax INTERFACE
@@ -25,7 +38,6 @@ target_compile_features(parallax INTERFACE cxx_std_20)
 target_compile_definitions(parallax INTERFACE EIGEN_DONT_PARALLELIZE)
 target_link_libraries(parallax INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS parallax EXPORT parallaxTargets)
@@ -39,6 +51,9 @@ configure_file(cmake/parallax.pc.in ${CMAKE_CURRENT_BINARY_DIR}/parallax.pc @ONL
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/parallax.pc DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
 
 set(PARALLAX_WARNINGS -Wall -Wextra)
+if(PARALLAX_WERROR)
+    list(APPEND PARALLAX_WARNINGS -Werror)
+endif()
 set(PARALLAX_FAST_FLAGS -O3)
 if(PARALLAX_NATIVE)
     list(APPEND PARALLAX_FAST_FLAGS -march=native)
