@@ -1,0 +1,94 @@
+// parallax/render/material.hpp: surface colour, solid or procedural (checker, value noise).
+//
+// Textures are functions of the world point, so both eyes of a stereo rig (and every frame) see the
+// same surface, and no texture memory or UV mapping is needed. A texture uses the two world axes of
+// the plane the surface normal is closest to (floor: x, y; wall: x, z or y, z), which keeps checker
+// edges crisp on axis-aligned faces. Colours are linear RGB in [0, 1].
+//   auto floor = parallax::render::Material::checker({0.55f, 0.55f, 0.5f}, {0.4f, 0.4f, 0.38f}, 2.f);
+//   Eigen::Vector3f a = floor.albedo({1.f, 2.f, 0.f}, Eigen::Vector3f::UnitZ());
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstdint>
+
+namespace parallax::render {
+
+enum class Texture : std::uint8_t { solid, checker, noise };
+
+namespace detail {
+inline float lattice_hash(std::int32_t ix, std::int32_t iy, std::uint32_t seed) noexcept
+{
+    std::uint32_t h = std::uint32_t(ix) * 0x8DA6B343u ^ std::uint32_t(iy) * 0xD8163841u ^ (seed + 1u) * 0xCB1AB31Fu;
+    h ^= h >> 13;
+    h *= 0x85EBCA6Bu;
+    h ^= h >> 16;
+    h *= 0xC2B2AE35u;
+    h ^= h >> 15;
+    return float(h >> 8) * 0x1.0p-24f;
+}
+// Value noise in [0, 1): hashed lattice values, smoothstep-blended (Perlin 1985 without gradients).
+inline float value_noise(float x, float y, std::uint32_t seed) noexcept
+{
+    const float fx = std::floor(x), fy = std::floor(y);
+    const auto ix = std::int32_t(fx), iy = std::int32_t(fy);
+    float tx = x - fx, ty = y - fy;
+    tx = tx * tx * (3.f - 2.f * tx);
+    ty = ty * ty * (3.f - 2.f * ty);
+    const float a = lattice_hash(ix, iy, seed), b = lattice_hash(ix + 1, iy, seed);
+    const float c = lattice_hash(ix, iy + 1, seed), d = lattice_hash(ix + 1, iy + 1, seed);
+    return (a + tx * (b - a)) + ty * ((c + tx * (d - c)) - (a + tx * (b - a)));
+}
+}  // namespace detail
+
+struct Material {
+    Eigen::Vector3f colour{0.7f, 0.7f, 0.7f};   // solid colour; checker's first squares; noise's bright end
+    Eigen::Vector3f colour2{0.4f, 0.4f, 0.4f};  // checker's other squares; noise's dark end
+    Texture texture = Texture::solid;
+    float scale = 1.f;        // checker square or noise cell, metres
+    int octaves = 2;          // noise: octaves of fractal sum, each half the size
+    std::uint32_t seed = 0;   // noise: which pattern
+    bool two_sided = false;   // drawn from behind as well (no back-face culling), lit on the side seen
+
+    static Material solid(const Eigen::Vector3f& c) { return {c, c, Texture::solid, 1.f, 1, 0, false}; }
+    static Material checker(const Eigen::Vector3f& a, const Eigen::Vector3f& b, float square)
+    {
+        return {a, b, Texture::checker, square, 1, 0, false};
+    }
+    static Material noise(const Eigen::Vector3f& bright, const Eigen::Vector3f& dark, float cell, int octaves = 2,
+                          std::uint32_t seed = 0)
+    {
+        return {bright, dark, Texture::noise, cell, octaves, seed, false};
+    }
+
+    // Colour at world point p on a surface with normal n.
+    Eigen::Vector3f albedo(const Eigen::Vector3f& p, const Eigen::Vector3f& n) const noexcept
+    {
+        if (texture == Texture::solid) return colour;
+        const float ax = std::abs(n.x()), ay = std::abs(n.y()), az = std::abs(n.z());
+        float s, t;  // the two in-plane world coordinates
+        if (az >= ax && az >= ay) s = p.x(), t = p.y();
+        else if (ay >= ax) s = p.x(), t = p.z();
+        else s = p.y(), t = p.z();
+        const float inv = 1.f / scale;
+        s *= inv;
+        t *= inv;
+        if (texture == Texture::checker) {
+            const auto parity = (std::int64_t(std::floor(s)) + std::int64_t(std::floor(t))) & 1;
+            return parity ? colour2 : colour;
+        }
+        float sum = 0.f, amplitude = 1.f, total = 0.f;
+        for (int o = 0; o < octaves; ++o) {
+            sum += amplitude * detail::value_noise(s, t, seed + std::uint32_t(o) * 0x9E3779B9u);
+            total += amplitude;
+            amplitude *= 0.5f;
+            s *= 2.f;
+            t *= 2.f;
+        }
+        const float w = sum / total;
+        return colour2 + w * (colour - colour2);
+    }
+};
+
+}  // namespace parallax::render

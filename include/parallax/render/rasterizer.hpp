@@ -1,0 +1,278 @@
+// parallax/render/rasterizer.hpp: render(scene, camera, target): one frame, single-threaded.
+//
+// Pipeline (tinyrenderer's names, no global state): cull objects by bounding sphere against the
+// view frustum, pick a level of detail, transform vertices to the camera frame, cull back faces,
+// clip against the near plane, rasterize into a visibility buffer (1/depth z-buffer + triangle id),
+// then shade every sample once: world point from the depth along the pixel ray (exact, so textures
+// and normals interpolate perspective-correctly), Lambert + ambient under the sun, sky elsewhere.
+// Edge functions are evaluated per pixel from a canonical vertex order with a top-left rule, so
+// triangles that share an edge never both draw, nor both miss, a pixel on it.
+//   parallax::render::RenderTarget target(64, 64);
+//   parallax::render::render(scene, camera, target, {.supersample = true});
+#pragma once
+
+#include "parallax/render/camera.hpp"
+#include "parallax/render/scene.hpp"
+#include "parallax/render/target.hpp"
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace parallax::render {
+
+struct RenderOptions {
+    // 2x2 supersampling: colours are the mean of four samples, depth the nearest of them.
+    bool supersample = false;
+};
+
+namespace detail {
+
+// One edge a->b as E(p) = A (p.x - o.x) + B (p.y - o.y), o the lexicographically smaller end: the
+// triangle on the other side computes exactly -E, bit for bit.
+struct Edge {
+    float a, b, ox, oy;
+    bool owns_zero;  // top-left rule: a pixel exactly on the edge belongs to this side
+};
+inline Edge make_edge(const ScreenVertex& p, const ScreenVertex& q) noexcept
+{
+    const bool swap = (p.x > q.x) || (p.x == q.x && p.y > q.y);
+    const ScreenVertex& o = swap ? q : p;
+    const ScreenVertex& e = swap ? p : q;
+    Edge ed{o.y - e.y, e.x - o.x, o.x, o.y, false};
+    if (swap) ed.a = -ed.a, ed.b = -ed.b;
+    ed.owns_zero = ed.a > 0.f || (ed.a == 0.f && ed.b > 0.f);
+    return ed;
+}
+
+inline void raster_triangle(ScreenVertex p0, ScreenVertex p1, ScreenVertex p2, std::uint32_t id, RasterBuffers& buf) noexcept
+{
+    float area = (p1.x - p0.x) * (p2.y - p0.y) - (p1.y - p0.y) * (p2.x - p0.x);
+    if (area < 0.f) {
+        std::swap(p1, p2);
+        area = -area;
+    }
+    if (!(area > 0.f)) return;  // degenerate or NaN
+    const float fw = float(buf.width - 1), fh = float(buf.height - 1);
+    const float x_lo = std::max(0.f, std::ceil(std::min({p0.x, p1.x, p2.x})));
+    const float x_hi = std::min(fw, std::floor(std::max({p0.x, p1.x, p2.x})));
+    const float y_lo = std::max(0.f, std::ceil(std::min({p0.y, p1.y, p2.y})));
+    const float y_hi = std::min(fh, std::floor(std::max({p0.y, p1.y, p2.y})));
+    if (!(x_lo <= x_hi && y_lo <= y_hi)) return;
+    const Edge e0 = make_edge(p1, p2), e1 = make_edge(p2, p0), e2 = make_edge(p0, p1);
+    // 1/z as a plane over the screen: iz = za x + zb y + zc (barycentric weights E_i / area).
+    const float inv_area = 1.f / area;
+    // E_i(p) = a_i x + b_i y + c_i with c_i = -(a_i o_x + b_i o_y); only the z-plane uses this form.
+    auto c_of = [](const Edge& e) { return -(e.a * e.ox + e.b * e.oy); };
+    const float za = (e0.a * p0.iz + e1.a * p1.iz + e2.a * p2.iz) * inv_area;
+    const float zb = (e0.b * p0.iz + e1.b * p1.iz + e2.b * p2.iz) * inv_area;
+    const float zc = (c_of(e0) * p0.iz + c_of(e1) * p1.iz + c_of(e2) * p2.iz) * inv_area;
+    // Keep 1/z within the triangle's range: the plane form rounds, and a far triangle must never
+    // come out nearer than it is.
+    const float iz_max = std::max({p0.iz, p1.iz, p2.iz}), iz_min = std::min({p0.iz, p1.iz, p2.iz});
+    const int xa = int(x_lo), xb = int(x_hi), ya = int(y_lo), yb = int(y_hi);
+    const int w = buf.width;
+    float* PARALLAX_RESTRICT zrow = buf.inv_depth.data();
+    std::uint32_t* PARALLAX_RESTRICT idrow = buf.triangle.data();
+    for (int y = ya; y <= yb; ++y) {
+        const float fy = float(y);
+        const float r0 = e0.b * (fy - e0.oy), r1 = e1.b * (fy - e1.oy), r2 = e2.b * (fy - e2.oy);
+        const float zr = zb * fy + zc;
+        float* PARALLAX_RESTRICT zp = zrow + std::size_t(y) * std::size_t(w);
+        std::uint32_t* PARALLAX_RESTRICT ip = idrow + std::size_t(y) * std::size_t(w);
+        for (int x = xa; x <= xb; ++x) {
+            const float fx = float(x);
+            const float w0 = e0.a * (fx - e0.ox) + r0;
+            const float w1 = e1.a * (fx - e1.ox) + r1;
+            const float w2 = e2.a * (fx - e2.ox) + r2;
+            const bool inside = (w0 > 0.f || (w0 == 0.f && e0.owns_zero)) && (w1 > 0.f || (w1 == 0.f && e1.owns_zero)) &&
+                                (w2 > 0.f || (w2 == 0.f && e2.owns_zero));
+            const float iz = std::clamp(za * fx + zr, iz_min, iz_max);
+            const bool pass = inside && iz > zp[x];
+            zp[x] = pass ? iz : zp[x];
+            ip[x] = pass ? id : ip[x];
+        }
+    }
+}
+
+// Projects a camera-frame point in front of the near plane.
+inline ScreenVertex to_screen(const Eigen::Vector3f& p, const Intrinsics& k) noexcept
+{
+    const float iz = 1.f / p.z();
+    return {k.fx * p.x() * iz + k.cx, k.fy * p.y() * iz + k.cy, iz};
+}
+
+// Clips a triangle against z = near (Sutherland-Hodgman) and rasterizes the 1 or 2 pieces.
+inline void clip_and_raster(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c, float near,
+                            const Intrinsics& k, std::uint32_t id, RasterBuffers& buf) noexcept
+{
+    const Eigen::Vector3f in[3] = {a, b, c};
+    Eigen::Vector3f out[4];
+    int n = 0;
+    for (int i = 0; i < 3; ++i) {
+        const Eigen::Vector3f& p = in[i];
+        const Eigen::Vector3f& q = in[(i + 1) % 3];
+        const bool p_in = p.z() > near, q_in = q.z() > near;
+        if (p_in) out[n++] = p;
+        if (p_in != q_in) {
+            // Interpolate from the inside end, so both triangles sharing this edge get the same point.
+            const Eigen::Vector3f& s = p_in ? p : q;
+            const Eigen::Vector3f& t = p_in ? q : p;
+            const float u = (s.z() - near) / (s.z() - t.z());
+            Eigen::Vector3f x = s + u * (t - s);
+            x.z() = near;
+            out[n++] = x;
+        }
+    }
+    if (n < 3) return;
+    const ScreenVertex s0 = to_screen(out[0], k);
+    ScreenVertex prev = to_screen(out[1], k);
+    for (int i = 2; i < n; ++i) {
+        const ScreenVertex cur = to_screen(out[i], k);
+        raster_triangle(s0, prev, cur, id, buf);
+        prev = cur;
+    }
+}
+
+// Fills the visibility buffer (inverse depth and triangle id per sample) for camera pose + intrinsics k.
+inline void rasterize(const Scene& scene, const Camera& camera, const Intrinsics& k, RasterBuffers& buf)
+{
+    buf.resize(k.width, k.height);
+    std::fill(buf.inv_depth.begin(), buf.inv_depth.end(), 0.f);
+    std::fill(buf.triangle.begin(), buf.triangle.end(), Scene::no_triangle);
+    const std::size_t scratch = scene.max_level_vertices();
+    if (buf.camera_vertices.size() < scratch) {
+        buf.camera_vertices.resize(scratch);
+        buf.screen_vertices.resize(scratch);
+    }
+    const Eigen::Matrix3f rt = camera.rotation.transpose();
+    const Eigen::Vector3f eye = camera.position;
+    const float near = camera.near;
+    // Side planes of the frustum through the outer pixel edges, as inward unit normals (camera frame).
+    const float xl = (-0.5f - k.cx) / k.fx, xr = (float(k.width) - 0.5f - k.cx) / k.fx;
+    const float yt = (-0.5f - k.cy) / k.fy, yb = (float(k.height) - 0.5f - k.cy) / k.fy;
+    const Eigen::Vector3f planes[4] = {Eigen::Vector3f(1.f, 0.f, -xl).normalized(), Eigen::Vector3f(-1.f, 0.f, xr).normalized(),
+                                       Eigen::Vector3f(0.f, 1.f, -yt).normalized(), Eigen::Vector3f(0.f, -1.f, yb).normalized()};
+    const auto& positions = scene.positions();
+    const auto& triangles = scene.triangles();
+    const auto& materials = scene.materials();
+    Eigen::Vector3f* PARALLAX_RESTRICT cam = buf.camera_vertices.data();
+    ScreenVertex* PARALLAX_RESTRICT scr = buf.screen_vertices.data();
+    for (const auto& obj : scene.objects()) {
+        const Eigen::Vector3f c = rt * (obj.centre - eye);
+        if (c.z() + obj.radius <= near) continue;
+        bool outside = false;
+        for (const auto& pl : planes) outside |= pl.dot(c) < -obj.radius;
+        if (outside) continue;
+        // Level of detail from the projected radius of the bounding sphere.
+        const float pixels = obj.radius * k.fx / std::max(c.norm(), 1e-3f);
+        const Scene::Range* lod = &scene.lods()[obj.lod_begin];
+        for (std::uint32_t l = 0; l + 1 < obj.lod_count && lod->min_pixels > pixels; ++l) ++lod;
+        const bool may_clip = c.z() - obj.radius <= near;
+        const bool two_sided = materials[obj.material].two_sided;
+        for (std::uint32_t v = 0; v < lod->vertex_count; ++v) {
+            const Eigen::Vector3f p = rt * (positions[lod->vertex_begin + v] - eye);
+            cam[v] = p;
+            if (p.z() > near) scr[v] = to_screen(p, k);
+        }
+        const std::uint32_t vb = lod->vertex_begin;
+        for (std::uint32_t t = lod->triangle_begin, te = t + lod->triangle_count; t < te; ++t) {
+            const auto& tri = triangles[t];
+            // Back face: the front normal points away from the eye.
+            if (!two_sided && tri.normal.dot(positions[tri.v[0]] - eye) >= 0.f) continue;
+            const std::uint32_t i0 = tri.v[0] - vb, i1 = tri.v[1] - vb, i2 = tri.v[2] - vb;
+            if (may_clip) {
+                const int inside = int(cam[i0].z() > near) + int(cam[i1].z() > near) + int(cam[i2].z() > near);
+                if (inside == 0) continue;
+                if (inside < 3) {
+                    clip_and_raster(cam[i0], cam[i1], cam[i2], near, k, t, buf);
+                    continue;
+                }
+            }
+            raster_triangle(scr[i0], scr[i1], scr[i2], t, buf);
+        }
+    }
+}
+
+inline Eigen::Vector3f sky_colour(const Lighting& light, const Eigen::Vector3f& dir) noexcept
+{
+    const float up = std::clamp(dir.z() / dir.norm(), 0.f, 1.f);
+    return light.sky_horizon + std::sqrt(up) * (light.sky_zenith - light.sky_horizon);
+}
+
+// Colour of a visible sample: material at the world point, Lambert + ambient.
+inline Eigen::Vector3f shade_sample(const Scene& scene, std::uint32_t id, const Eigen::Vector3f& p,
+                                    const Eigen::Vector3f& view) noexcept
+{
+    const auto& tri = scene.triangles()[id];
+    const Material& mat = scene.materials()[tri.material];
+    Eigen::Vector3f n = tri.normal;
+    if (tri.smooth) {
+        // Barycentric weights of p in the world-space triangle (p is on it up to rounding).
+        const auto& pos = scene.positions();
+        const auto& nrm = scene.normals();
+        const Eigen::Vector3f v0 = pos[tri.v[0]], e1 = pos[tri.v[1]] - v0, e2 = pos[tri.v[2]] - v0, ep = p - v0;
+        const float d00 = e1.dot(e1), d01 = e1.dot(e2), d11 = e2.dot(e2), d20 = ep.dot(e1), d21 = ep.dot(e2);
+        const float inv = 1.f / (d00 * d11 - d01 * d01);
+        const float b1 = std::clamp((d11 * d20 - d01 * d21) * inv, 0.f, 1.f);
+        const float b2 = std::clamp((d00 * d21 - d01 * d20) * inv, 0.f, 1.f - b1);
+        n = ((1.f - b1 - b2) * nrm[tri.v[0]] + b1 * nrm[tri.v[1]] + b2 * nrm[tri.v[2]]).normalized();
+    }
+    if (mat.two_sided && n.dot(view) > 0.f) n = -n;
+    const Lighting& light = scene.lighting;
+    const Eigen::Vector3f lit = light.ambient + std::max(0.f, n.dot(light.sun_direction)) * light.sun_colour;
+    return mat.albedo(p, n).cwiseProduct(lit);
+}
+
+inline std::uint8_t to_byte(float c) noexcept { return std::uint8_t(std::clamp(c, 0.f, 1.f) * 255.f + 0.5f); }
+
+}  // namespace detail
+
+// Renders `scene` seen by `camera` into `target` (resized to the camera's resolution if needed).
+inline void render(const Scene& scene, const Camera& camera, RenderTarget& target, const RenderOptions& options = {})
+{
+    const Intrinsics& k = camera.intrinsics;
+    target.resize(k.width, k.height);
+    const int ss = options.supersample ? 2 : 1;
+    // Sample (i, j) of pixel (x, y) sits at (x - 1/4 + i/2, y - 1/4 + j/2): raster pixel X = 2u + 1/2.
+    Intrinsics rk = k;
+    if (ss == 2) rk = {2 * k.width, 2 * k.height, 2.f * k.fx, 2.f * k.fy, 2.f * k.cx + 0.5f, 2.f * k.cy + 0.5f};
+    detail::RasterBuffers& buf = target.raster;
+    detail::rasterize(scene, camera, rk, buf);
+
+    const Eigen::Matrix3f& r = camera.rotation;
+    const Eigen::Vector3f eye = camera.position;
+    const float inf = std::numeric_limits<float>::infinity();
+    const float weight = 1.f / float(ss * ss);
+    for (int y = 0; y < k.height; ++y)
+        for (int x = 0; x < k.width; ++x) {
+            Eigen::Vector3f colour = Eigen::Vector3f::Zero();
+            float nearest = inf;
+            for (int j = 0; j < ss; ++j)
+                for (int i = 0; i < ss; ++i) {
+                    const int X = ss * x + i, Y = ss * y + j;
+                    const std::size_t s = std::size_t(Y) * std::size_t(rk.width) + std::size_t(X);
+                    // World direction of the sample's ray, scaled to unit depth.
+                    const Eigen::Vector3f ray = r * Eigen::Vector3f((float(X) - rk.cx) / rk.fx, (float(Y) - rk.cy) / rk.fy, 1.f);
+                    const std::uint32_t id = buf.triangle[s];
+                    if (id == Scene::no_triangle) {
+                        colour += detail::sky_colour(scene.lighting, ray);
+                        continue;
+                    }
+                    const float z = 1.f / buf.inv_depth[s];
+                    nearest = std::min(nearest, z);
+                    colour += detail::shade_sample(scene, id, eye + z * ray, ray);
+                }
+            colour *= weight;
+            std::uint8_t* px = target.rgb.data() + (std::size_t(y) * std::size_t(k.width) + std::size_t(x)) * 3;
+            px[0] = detail::to_byte(colour.x());
+            px[1] = detail::to_byte(colour.y());
+            px[2] = detail::to_byte(colour.z());
+            target.depth[std::size_t(y) * std::size_t(k.width) + std::size_t(x)] = nearest;
+        }
+}
+
+}  // namespace parallax::render
