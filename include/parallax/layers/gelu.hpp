@@ -1,0 +1,54 @@
+// parallax/layers/gelu.hpp: GELU, y = x Phi(x) with the exact erf (torch.nn.GELU(), approximate="none").
+//
+// Shape-preserving: input and output are Shape<...> of any rank. No parameters, an empty cache.
+// Reference: Hendrycks & Gimpel 2016, eq. 1; the Swin MLP activation (SPEC §1.1).
+// Large batches are cut into blocks across ctx.pool (kernels::for_blocks), elementwise, so any
+// thread count gives the same bits.
+//   using Net = parallax::Sequential<parallax::Shape<64>, parallax::Linear<64>, parallax::GELU>;
+//   parallax::GELU::bind<parallax::Shape<8, 8, 16>> act;   // (8, 8, 16) -> (8, 8, 16)
+#pragma once
+
+#include "parallax/core/kernels.hpp"
+#include "parallax/layers/concepts.hpp"
+
+#include <cstdint>
+
+namespace parallax {
+
+template <ShapeType InShape, class T = float>
+struct GELULayer {
+    using in_shape = InShape;
+    using out_shape = InShape;
+    using value_type = T;
+    static constexpr std::uint32_t version = 1;
+    struct Cache {};
+
+    void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache&, Context& ctx) const
+    {
+        y.resize(x.batch());
+        kernels::for_blocks(ctx.pool, x.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
+            kernels::gelu_forward(x.data() + b, y.data() + b, e - b);
+        });
+    }
+
+    void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
+                  Tensor<in_shape, T>& dx, Cache&, Context& ctx)
+    {
+        dx.resize(x.batch());
+        kernels::for_blocks(ctx.pool, x.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
+            kernels::gelu_backward(x.data() + b, dy.data() + b, dx.data() + b, e - b);
+        });
+    }
+
+    template <class F>
+    void visit_parameters(F&&)
+    {
+    }
+};
+
+struct GELU {
+    template <ShapeType InShape, class T = float>
+    using bind = GELULayer<InShape, T>;
+};
+
+}  // namespace parallax
