@@ -199,3 +199,24 @@ TEST_CASE("kernels: for_blocks covers [0, n) once, in blocks of the grain")
         for (int h : hits) CHECK(h == 1);
     }
 }
+
+TEST_CASE("kernels: for_chunks covers [0, n) once, chunk_count chunks in order")
+{
+    ThreadPool pool(2);
+    CHECK(kernels::chunk_count(nullptr, 1000, 10) == 1);
+    CHECK(kernels::chunk_count(&pool, 1000, 10) == 2);
+    CHECK(kernels::chunk_count(&pool, 15, 10) == 2);
+    CHECK(kernels::chunk_count(&pool, 10, 10) == 1);
+    CHECK(kernels::chunk_count(&pool, 0, 10) == 1);
+    for (std::size_t n : {0u, 1u, 7u, 1000u}) {
+        const std::size_t chunks = kernels::chunk_count(&pool, n, 3);
+        std::vector<int> hits(n, 0);
+        std::vector<std::size_t> first(chunks, n + 1);
+        kernels::for_chunks(&pool, n, chunks, [&](std::size_t c, std::size_t b, std::size_t e) {
+            first[c] = b;
+            for (std::size_t i = b; i < e; ++i) ++hits[i];
+        });
+        for (int h : hits) CHECK(h == 1);
+        for (std::size_t c = 0; c < chunks; ++c) CHECK(first[c] == c * n / chunks);
+    }
+}

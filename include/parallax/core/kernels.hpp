@@ -56,6 +56,25 @@ void for_blocks(ThreadPool* pool, std::size_t n, std::size_t grain, F&& f)
     pool->parallel_for(blocks, [&](std::size_t b0, std::size_t b1) { f(b0 * grain, std::min(n, b1 * grain)); });
 }
 
+// Reductions (a parameter gradient summed over rows) need one partial result per chunk:
+// chunk_count says how many chunks for_chunks will use (one per pool thread at most, each at least
+// `grain` items), and for_chunks calls f(chunk, begin, end). Partials summed in chunk order give
+// the same bits for the same thread count.
+inline std::size_t chunk_count(const ThreadPool* pool, std::size_t n, std::size_t grain)
+{
+    const std::size_t by_grain = (n + grain - 1) / grain;
+    return std::max<std::size_t>(1, std::min(pool ? pool->size() : 1, by_grain));
+}
+template <class F>
+void for_chunks(ThreadPool* pool, std::size_t n, std::size_t chunks, F&& f)
+{
+    auto run = [&](std::size_t c0, std::size_t c1) {
+        for (std::size_t c = c0; c < c1; ++c) f(c, c * n / chunks, (c + 1) * n / chunks);
+    };
+    if (!pool || chunks <= 1) run(0, chunks);
+    else pool->parallel_for(chunks, run);
+}
+
 namespace reference {
 
 template <class T>
