@@ -10,6 +10,7 @@
 #include "parallax/io/error.hpp"
 #include "parallax/layers/concepts.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <istream>
@@ -24,7 +25,7 @@ namespace parallax::io {
 // One tensor, as stored: the dims of one sample (a Param's shape, a buffer's shape).
 struct Record {
     std::string name;
-    std::uint8_t dtype = 0;  // 0 = float32, 1 = float64
+    std::uint8_t dtype = 0;  // 0 = float32, 1 = float64, 2 = uint64 (optimizer step counters)
     std::vector<std::uint64_t> dims;
     std::vector<char> bytes;
 };
@@ -32,9 +33,13 @@ struct Record {
 template <class T>
 constexpr std::uint8_t dtype_code()
 {
-    static_assert(std::is_same_v<T, float> || std::is_same_v<T, double>, "parallax::io: only float and double tensors are stored");
-    return std::is_same_v<T, float> ? 0 : 1;
+    static_assert(std::is_same_v<T, float> || std::is_same_v<T, double> || std::is_same_v<T, std::uint64_t>,
+                  "parallax::io: only float, double and std::uint64_t tensors are stored");
+    return std::is_same_v<T, float> ? 0 : std::is_same_v<T, double> ? 1 : 2;
 }
+
+// Bytes per element of a dtype code; 0 for codes this build does not know.
+constexpr std::size_t dtype_size(std::uint8_t code) { return code == 0 ? 4 : (code == 1 || code == 2) ? 8 : 0; }
 
 namespace detail {
 template <class V>
@@ -124,23 +129,27 @@ inline std::vector<Record> read_records(std::istream& is, std::string_view sourc
 {
     const auto n = detail::get<std::uint64_t>(is, source);
     if (n > (1u << 24)) throw Error("format", source, "implausible tensor count " + std::to_string(n));
-    std::vector<Record> out(n);
-    for (auto& r : out) {
+    std::vector<Record> out;
+    out.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(n, 4096)));  // a damaged count must not allocate up front
+    for (std::uint64_t i = 0; i < n; ++i) {
+        Record& r = out.emplace_back();
         const auto len = detail::get<std::uint32_t>(is, source);
         if (len > 4096) throw Error("format", source, "implausible tensor name length " + std::to_string(len));
         r.name.resize(len);
         if (!is.read(r.name.data(), len)) throw Error("truncated", source, "the data ends inside a tensor name");
         r.dtype = detail::get<std::uint8_t>(is, source);
-        if (r.dtype > 1) throw Error("format", source, "tensor '" + r.name + "' has unknown dtype " + std::to_string(r.dtype));
+        if (dtype_size(r.dtype) == 0) throw Error("format", source, "tensor '" + r.name + "' has unknown dtype " + std::to_string(r.dtype));
         const auto rank = detail::get<std::uint32_t>(is, source);
         if (rank > 8) throw Error("format", source, "tensor '" + r.name + "' has implausible rank " + std::to_string(rank));
         std::uint64_t elems = 1;
         for (std::uint32_t k = 0; k < rank; ++k) {
             r.dims.push_back(detail::get<std::uint64_t>(is, source));
+            if (r.dims.back() != 0 && elems > limit / r.dims.back())  // also keeps the product from wrapping
+                throw Error("format", source, "tensor '" + r.name + "' has implausible dims");
             elems *= r.dims.back();
         }
         const auto bytes = detail::get<std::uint64_t>(is, source);
-        if (bytes > limit || bytes != elems * (r.dtype == 0 ? 4 : 8))
+        if (bytes > limit || bytes != elems * dtype_size(r.dtype))
             throw Error("format", source, "tensor '" + r.name + "' declares " + std::to_string(bytes) + " bytes for its shape");
         r.bytes.resize(bytes);
         if (!is.read(r.bytes.data(), static_cast<std::streamsize>(bytes)))
