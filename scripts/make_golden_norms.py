@@ -20,7 +20,7 @@ def write(path, header, records):
     with open(path, "w") as f:
         f.write("# written by scripts/make_golden_norms.py (torch %s); %s\n" % (torch.__version__, header))
         for name, t in records:
-            t = t.detach().to(torch.float32).contiguous()
+            t = t.detach().to(torch.float32).contiguous()  # callers clone what later steps modify in place
             f.write("%s %d %s\n" % (name, t.dim(), " ".join(str(d) for d in t.shape)))
             f.write(" ".join("%.9g" % v for v in t.reshape(-1).tolist()) + "\n")
 
@@ -47,8 +47,8 @@ def batch_norm2d():
     y = bn(x)
     (y * dy).sum().backward()
     records += [("train_x", nhwc(x)), ("train_y", nhwc(y)), ("train_dy", nhwc(dy)), ("train_dx", nhwc(x.grad)),
-                ("train_dweight", bn.weight.grad), ("train_dbias", bn.bias.grad),
-                ("running_mean1", bn.running_mean), ("running_var1", bn.running_var)]
+                ("train_dweight", bn.weight.grad.clone()), ("train_dbias", bn.bias.grad.clone()),
+                ("running_mean1", bn.running_mean.clone()), ("running_var1", bn.running_var.clone())]
 
     # Then inference with the updated running statistics.
     bn.eval()
