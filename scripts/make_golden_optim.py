@@ -250,7 +250,14 @@ def loss_cases():
             p = pred.clone().requires_grad_(True)
             loss = fn(p, target)
             loss.backward()
-            case["losses"][lname] = {"value": float(loss), "grad": flat(p.grad)}
+            grad = p.grad.clone()
+            if lname == "smooth_l1_beta0":
+                # torch 1.13's smooth_l1 backward with beta = 0 gives -1/N at d = 0, where l1_loss gives 0
+                # (torch.sign). parallax follows l1_loss there (beta 0 "is L1"); everywhere else they agree.
+                zero = (pred - target) == 0
+                assert zero.sum() == 1 and torch.all(grad[zero] == -1.0 / pred.numel())
+                grad[zero] = 0.0
+            case["losses"][lname] = {"value": float(loss), "grad": flat(grad)}
         out["cases"].append(case)
     return out
 

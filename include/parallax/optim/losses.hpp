@@ -68,7 +68,8 @@ double mse_loss(const Tensor<S, T>& pred, const Tensor<S, T>& target, std::type_
 }
 
 // mean of 0.5 d^2 / beta where |d| < beta, |d| - 0.5 beta elsewhere (d = pred - target); beta = 0 is L1,
-// as in torch.nn.SmoothL1Loss. d/dpred = (|d| < beta ? d / beta : sign(d)) / N.
+// as in torch.nn.SmoothL1Loss. d/dpred = (|d| < beta ? d / beta : sign(d)) / N. (At d = 0 with beta = 0
+// torch 1.13 returns -1/N; we return l1_loss's 0.)
 template <ShapeType S, class T>
 double smooth_l1_loss(const Tensor<S, T>& pred, const Tensor<S, T>& target, std::type_identity_t<Tensor<S, T>>* dpred = nullptr,
                       double beta = 1.0)
