@@ -1,0 +1,270 @@
+// parallax/vision/detail/sgm_kernels.hpp: the inner loops of semi-global matching, each beside its
+// scalar reference (implementation detail of vision/sgm.hpp).
+//
+// One path step (Hirschmueller 2008, eq. 13) over the D disparities of one pixel:
+//   L(p, d) = C(p, d) + min(L(q, d), L(q, d-1) + P1, L(q, d+1) + P1, min_k L(q, k) + P2) - min_k L(q, k)
+// with q the previous pixel on the path. L arrays are padded: l[-1] = l[D] = 0xFFFF, so the d-1 and
+// d+1 neighbours need no branch. Costs are uint16 and sums saturate.
+#pragma once
+
+#include "parallax/config.hpp"
+
+#include <xsimd/xsimd.hpp>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#if defined(__SSE4_1__)
+#include <immintrin.h>
+#endif
+
+namespace parallax::vision::detail {
+
+inline constexpr std::uint16_t sgm_inf = 0xFFFF;
+
+inline std::uint16_t sat_add_u16(std::uint32_t a, std::uint32_t b) noexcept
+{
+    return static_cast<std::uint16_t>(std::min<std::uint32_t>(a + b, 0xFFFF));
+}
+
+// Scalar reference. Returns min_d of the new L. Accumulate: s += L (saturating), else s = L.
+template <bool Accumulate>
+inline std::uint16_t sgm_step_scalar(const std::uint16_t* lp, std::uint16_t minp, const std::uint16_t* c, std::uint16_t* lc,
+                                     std::uint16_t* s, std::size_t d_count, std::uint16_t p1, std::uint16_t p2) noexcept
+{
+    const std::uint16_t jump = sat_add_u16(minp, p2);
+    std::uint16_t mn = sgm_inf;
+    for (std::size_t d = 0; d < d_count; ++d) {
+        const std::uint16_t m = std::min({lp[d], sat_add_u16(lp[std::ptrdiff_t(d) - 1], p1), sat_add_u16(lp[d + 1], p1), jump});
+        const auto v = static_cast<std::uint16_t>(c[d] + (m - minp));
+        lc[d] = v;
+        mn = std::min(mn, v);
+        s[d] = Accumulate ? sat_add_u16(s[d], v) : v;
+    }
+    return mn;
+}
+
+#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+inline constexpr bool sgm_has_simd = true;
+using sgm_batch = xsimd::batch<std::uint16_t, xsimd::default_arch>;
+
+// Horizontal minimum; phminposuw where SSE4.1 exists (one instruction for 8 lanes), else a store.
+template <class B>  // a template, so the branches for other register widths are discarded
+inline std::uint16_t hmin(const B& v) noexcept
+{
+#if defined(__AVX512BW__)
+    if constexpr (sizeof(B) == 64) {
+        const __m512i z = v;
+        // maskz forms: GCC 12's plain cast/extract trip -Wmaybe-uninitialized on their undefined upper half.
+        const __m256i y = _mm256_min_epu16(_mm512_maskz_extracti64x4_epi64(0xFF, z, 0), _mm512_maskz_extracti64x4_epi64(0xFF, z, 1));
+        return static_cast<std::uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(_mm_min_epu16(_mm256_castsi256_si128(y), _mm256_extracti128_si256(y, 1)))));
+    }
+#endif
+#if defined(__AVX2__)
+    if constexpr (sizeof(B) == 32) {
+        const __m256i y = v;
+        return static_cast<std::uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(_mm_min_epu16(_mm256_castsi256_si128(y), _mm256_extracti128_si256(y, 1)))));
+    }
+#endif
+#if defined(__SSE4_1__)
+    if constexpr (sizeof(B) == 16) {
+        const __m128i x = v;
+        return static_cast<std::uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(x)));
+    }
+#endif
+    alignas(64) std::uint16_t t[B::size];
+    v.store_aligned(t);
+    return *std::min_element(t, t + B::size);
+}
+
+template <bool Accumulate>
+inline std::uint16_t sgm_step_simd(const std::uint16_t* lp, std::uint16_t minp, const std::uint16_t* c, std::uint16_t* lc,
+                                   std::uint16_t* s, std::size_t d_count, std::uint16_t p1, std::uint16_t p2) noexcept
+{
+    using B = sgm_batch;
+    const B vp1(p1), vjump(sat_add_u16(minp, p2)), vminp(minp);
+    B vmin(sgm_inf);
+    std::size_t d = 0;
+    for (; d + B::size <= d_count; d += B::size) {
+        const B a = B::load_unaligned(lp + d);
+        const B l = xsimd::sadd(B::load_unaligned(lp + d - 1), vp1);
+        const B r = xsimd::sadd(B::load_unaligned(lp + d + 1), vp1);
+        const B m = xsimd::min(xsimd::min(a, vjump), xsimd::min(l, r));
+        const B v = B::load_unaligned(c + d) + (m - vminp);
+        v.store_unaligned(lc + d);
+        vmin = xsimd::min(vmin, v);
+        if constexpr (Accumulate) xsimd::sadd(B::load_unaligned(s + d), v).store_unaligned(s + d);
+        else v.store_unaligned(s + d);
+    }
+    std::uint16_t mn = hmin(vmin);
+    if (d < d_count) mn = std::min(mn, sgm_step_scalar<Accumulate>(lp + d, minp, c + d, lc + d, s + d, d_count - d, p1, p2));
+    return mn;
+}
+#else
+inline constexpr bool sgm_has_simd = false;
+#endif
+
+// Winner-takes-all of one pixel: the first d of least cost, and whether it is unique (no cost
+// outside d-1..d+1 within the uniqueness margin, OpenCV's rule S[d] (100 - u) < S_min 100).
+struct SgmWinner {
+    std::size_t d;
+    std::uint16_t cost;
+    bool unique;
+};
+inline SgmWinner sgm_winner_scalar(const std::uint16_t* sp, std::size_t d_count, int uniqueness) noexcept
+{
+    std::size_t best = 0;
+    for (std::size_t d = 1; d < d_count; ++d)
+        if (sp[d] < sp[best]) best = d;
+    const std::uint32_t mn = sp[best];
+    bool unique = true;
+    if (uniqueness > 0)
+        for (std::size_t d = 0; d < d_count && unique; ++d)
+            if ((d + 1 < best || d > best + 1) && std::uint32_t(sp[d]) * std::uint32_t(100 - uniqueness) < mn * 100u) unique = false;
+    return {best, sp[best], unique};
+}
+
+// Right-view winners from the same volume: right pixel xr = x - d sees cost sp[d]. The arrays are
+// stored reversed (index W-1-xr) so that d = 0..n-1 of pixel x touches consecutive entries from
+// `rev`; ties keep the earlier (smaller) x, as the scalar loop does.
+inline void sgm_track_right_scalar(const std::uint16_t* sp, std::size_t n, std::uint16_t* rev_cost, std::uint16_t* rev_d) noexcept
+{
+    for (std::size_t d = 0; d < n; ++d)
+        if (sp[d] < rev_cost[d]) rev_cost[d] = sp[d], rev_d[d] = std::uint16_t(d);
+}
+
+#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+inline SgmWinner sgm_winner_simd(const std::uint16_t* sp, std::size_t d_count, int uniqueness) noexcept
+{
+    using B = sgm_batch;
+    if (d_count < B::size) return sgm_winner_scalar(sp, d_count, uniqueness);
+    B vmin(sgm_inf);
+    std::size_t d = 0;
+    for (; d + B::size <= d_count; d += B::size) vmin = xsimd::min(vmin, B::load_unaligned(sp + d));
+    std::uint16_t mn = hmin(vmin);
+    for (std::size_t e = d; e < d_count; ++e) mn = std::min(mn, sp[e]);
+    std::size_t best = 0;
+    {
+        const B target(mn);
+        std::size_t c = 0;
+        for (; c + B::size <= d_count; c += B::size)
+            if (xsimd::any(B::load_unaligned(sp + c) == target)) break;
+        best = c;
+        while (sp[best] != mn) ++best;
+    }
+    bool unique = true;
+    if (uniqueness > 0) {
+        // Costs strictly below ceil(mn 100 / (100 - u)) break uniqueness, except the winner's and its
+        // neighbours'. Vector compares find the few chunks that hold such costs; those are checked lane
+        // by lane (xsimd's hadd would do, but trips GCC 12's -Wmaybe-uninitialized on AVX-512).
+        const std::uint32_t thr = (std::uint32_t(mn) * 100u + std::uint32_t(100 - uniqueness) - 1) / std::uint32_t(100 - uniqueness);
+        const B vthr(std::uint16_t(std::min<std::uint32_t>(thr, sgm_inf)));
+        auto breaks = [&](std::size_t e) { return (e + 1 < best || e > best + 1) && sp[e] < thr; };
+        std::size_t e = 0;
+        for (; e + B::size <= d_count && unique; e += B::size)
+            if (xsimd::any(B::load_unaligned(sp + e) < vthr))
+                for (std::size_t k = e; k < e + B::size; ++k) unique = unique && !breaks(k);
+        for (; e < d_count; ++e) unique = unique && !breaks(e);
+    }
+    return {best, mn, unique};
+}
+
+inline void sgm_track_right_simd(const std::uint16_t* sp, std::size_t n, std::uint16_t* rev_cost, std::uint16_t* rev_d) noexcept
+{
+    using B = sgm_batch;
+    alignas(64) static constexpr auto iota = [] {
+        std::array<std::uint16_t, 64> a{};
+        for (std::size_t i = 0; i < 64; ++i) a[i] = std::uint16_t(i);
+        return a;
+    }();
+    static_assert(B::size <= 64, "parallax::vision: SIMD registers wider than 64 lanes of uint16 are not expected");
+    std::size_t d = 0;
+    B lanes = B::load_aligned(iota.data());
+    const B step(std::uint16_t(B::size));
+    for (; d + B::size <= n; d += B::size, lanes += step) {
+        const B v = B::load_unaligned(sp + d), c = B::load_unaligned(rev_cost + d);
+        const auto lt = v < c;
+        xsimd::min(v, c).store_unaligned(rev_cost + d);
+        xsimd::select(lt, lanes, B::load_unaligned(rev_d + d)).store_unaligned(rev_d + d);
+    }
+    for (; d < n; ++d)
+        if (sp[d] < rev_cost[d]) rev_cost[d] = sp[d], rev_d[d] = std::uint16_t(d);
+}
+#endif
+
+// The kernel the matcher uses: the vector one where xsimd has an instruction set, else the reference.
+template <bool Accumulate>
+inline std::uint16_t sgm_step(const std::uint16_t* lp, std::uint16_t minp, const std::uint16_t* c, std::uint16_t* lc,
+                              std::uint16_t* s, std::size_t d_count, std::uint16_t p1, std::uint16_t p2) noexcept
+{
+#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+    return sgm_step_simd<Accumulate>(lp, minp, c, lc, s, d_count, p1, p2);
+#else
+    return sgm_step_scalar<Accumulate>(lp, minp, c, lc, s, d_count, p1, p2);
+#endif
+}
+
+// First pixel of a path: L = C.
+template <bool Accumulate>
+inline std::uint16_t sgm_start(const std::uint16_t* c, std::uint16_t* lc, std::uint16_t* s, std::size_t d_count) noexcept
+{
+    std::uint16_t mn = sgm_inf;
+    for (std::size_t d = 0; d < d_count; ++d) {
+        lc[d] = c[d];
+        mn = std::min(mn, c[d]);
+        s[d] = Accumulate ? sat_add_u16(s[d], c[d]) : c[d];
+    }
+    return mn;
+}
+
+// Census transform over a (2*rx+1) x (2*ry+1) window, centre excluded (at most 64 bits): bit set where
+// the neighbour is darker than the centre. Borders replicate the edge pixel.
+inline void census_transform(const std::uint8_t* img, std::size_t width, std::size_t height, std::size_t stride, int rx, int ry,
+                             std::uint64_t* out, std::size_t y0, std::size_t y1)
+{
+    const auto w = std::ptrdiff_t(width), h = std::ptrdiff_t(height);
+    std::vector<std::uint8_t> padded(std::size_t(w + 2 * rx));
+    for (std::size_t y = y0; y < y1; ++y) {
+        std::uint64_t* o = out + y * width;
+        std::fill(o, o + width, 0);
+        const std::uint8_t* centre = img + y * stride;
+        for (int dy = -ry; dy <= ry; ++dy) {
+            const std::ptrdiff_t yy = std::clamp<std::ptrdiff_t>(std::ptrdiff_t(y) + dy, 0, h - 1);
+            const std::uint8_t* src = img + std::size_t(yy) * stride;
+            for (std::ptrdiff_t x = -rx; x < w + rx; ++x) padded[std::size_t(x + rx)] = src[std::clamp<std::ptrdiff_t>(x, 0, w - 1)];
+            for (int dx = -rx; dx <= rx; ++dx) {
+                if (dx == 0 && dy == 0) continue;
+                const std::uint8_t* nb = padded.data() + rx + dx;
+                for (std::size_t x = 0; x < width; ++x) o[x] = (o[x] << 1) | std::uint64_t(nb[x] < centre[x]);
+            }
+        }
+    }
+}
+
+// Birchfield-Tomasi sampling-insensitive dissimilarity of left pixel x and right pixel x - d, from
+// the half-pixel interpolants of both rows (symmetric form). Rows are 8-bit.
+struct BtRange {
+    std::uint8_t lo, hi;
+};
+inline void bt_ranges(const std::uint8_t* row, std::size_t width, BtRange* out)
+{
+    for (std::size_t x = 0; x < width; ++x) {
+        const int v = row[x];
+        const int a = x > 0 ? (v + row[x - 1]) / 2 : v;
+        const int b = x + 1 < width ? (v + row[x + 1]) / 2 : v;
+        out[x] = {std::uint8_t(std::min({v, a, b})), std::uint8_t(std::max({v, a, b}))};
+    }
+}
+inline std::uint16_t bt_cost(std::uint8_t il, BtRange rl, std::uint8_t ir, BtRange rr) noexcept
+{
+    const int dl = std::max({0, int(il) - int(rr.hi), int(rr.lo) - int(il)});
+    const int dr = std::max({0, int(ir) - int(rl.hi), int(rl.lo) - int(ir)});
+    return std::uint16_t(std::min(dl, dr));
+}
+
+}  // namespace parallax::vision::detail

@@ -1,0 +1,194 @@
+#include "parallax/vision/sgm.hpp"
+
+#include "parallax/vision/disparity_metrics.hpp"
+#include "parallax/vision/synthetic_stereo.hpp"
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <vector>
+
+using namespace parallax;
+using namespace parallax::vision;
+
+TEST_CASE("sgm: the vector path step equals the scalar reference")
+{
+    Rng rng(5);
+    for (std::size_t d_count : {64u, 37u, 8u}) {
+        std::vector<std::uint16_t> lp(d_count + 2, vision::detail::sgm_inf), c(d_count), l1(d_count + 2), l2(d_count + 2), s1(d_count), s2(d_count);
+        for (std::size_t d = 0; d < d_count; ++d) lp[d + 1] = std::uint16_t(rng.below(300)), c[d] = std::uint16_t(rng.below(64)), s1[d] = s2[d] = std::uint16_t(rng.below(1000));
+        const std::uint16_t minp = *std::min_element(lp.begin() + 1, lp.end() - 1);
+#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+        const auto a = vision::detail::sgm_step_simd<true>(lp.data() + 1, minp, c.data(), l1.data() + 1, s1.data(), d_count, 7, 100);
+#else
+        const auto a = vision::detail::sgm_step_scalar<true>(lp.data() + 1, minp, c.data(), l1.data() + 1, s1.data(), d_count, 7, 100);
+#endif
+        const auto b = vision::detail::sgm_step_scalar<true>(lp.data() + 1, minp, c.data(), l2.data() + 1, s2.data(), d_count, 7, 100);
+        CHECK(a == b);
+        CHECK(l1 == l2);
+        CHECK(s1 == s2);
+    }
+}
+
+namespace {
+// Naive SGM aggregation: each of the 8 paths as its own recursion, summed (Hirschmueller eq. 13-14).
+std::vector<int> naive_aggregate(const std::vector<std::uint16_t>& cost, int w, int h, int nd, int p1, int p2)
+{
+    std::vector<int> sum(cost.size(), 0);
+    const int dirs[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, 1}, {1, -1}, {-1, -1}};
+    for (const auto& dir : dirs) {
+        const int dx = dir[0], dy = dir[1];
+        std::vector<int> l(cost.size(), 0);
+        auto at = [&](int y, int x, int d) { return (std::size_t(y) * std::size_t(w) + std::size_t(x)) * std::size_t(nd) + std::size_t(d); };
+        // Visit pixels so that (y - dy, x - dx) comes first.
+        for (int yi = 0; yi < h; ++yi)
+            for (int xi = 0; xi < w; ++xi) {
+                const int y = dy >= 0 ? yi : h - 1 - yi, x = dx >= 0 ? xi : w - 1 - xi;
+                const int py = y - dy, px = x - dx;
+                const bool has_prev = py >= 0 && py < h && px >= 0 && px < w;
+                int minp = 1 << 30;
+                if (has_prev)
+                    for (int d = 0; d < nd; ++d) minp = std::min(minp, l[at(py, px, d)]);
+                for (int d = 0; d < nd; ++d) {
+                    int v = cost[at(y, x, d)];
+                    if (has_prev) {
+                        int m = std::min(l[at(py, px, d)], minp + p2);
+                        if (d > 0) m = std::min(m, l[at(py, px, d - 1)] + p1);
+                        if (d + 1 < nd) m = std::min(m, l[at(py, px, d + 1)] + p1);
+                        v += m - minp;
+                    }
+                    l[at(y, x, d)] = v;
+                    sum[at(y, x, d)] += v;
+                }
+            }
+    }
+    return sum;
+}
+}  // namespace
+
+TEST_CASE("sgm: aggregation over 8 paths equals a naive recursion per path")
+{
+    Rng rng(11);
+    auto pair = make_synthetic_stereo(37, 23, 12.f, rng);
+    for (bool reference : {false, true}) {
+        SgmOptions o;
+        o.num_disparities = 16;
+        o.reference_kernels = reference;
+        StereoSgm sgm(o);
+        ThreadPool pool(3);
+        sgm.match(pair.left.view(), pair.right.view(), &pool);
+        const auto want = naive_aggregate(sgm.matching_costs(), 37, 23, 16, sgm.p1(), sgm.p2());
+        const auto& got = sgm.aggregated_costs();
+        REQUIRE(got.size() == want.size());
+        std::size_t mismatches = 0;
+        for (std::size_t i = 0; i < got.size(); ++i) mismatches += int(got[i]) != want[i];
+        CHECK(mismatches == 0);
+    }
+}
+
+TEST_CASE("sgm: census cost is the Hamming distance of 9x7 census codes")
+{
+    Image<std::uint8_t> l(20, 9, 1), r(20, 9, 1);
+    Rng rng(2);
+    for (auto& v : l.pixels()) v = std::uint8_t(rng.below(256));
+    for (auto& v : r.pixels()) v = std::uint8_t(rng.below(256));
+    SgmOptions o;
+    o.num_disparities = 4;
+    StereoSgm sgm(o);
+    sgm.match(l.view(), r.view());
+    auto census = [](const Image<std::uint8_t>& im, int y, int x) {
+        std::uint64_t c = 0;
+        for (int dy = -3; dy <= 3; ++dy)
+            for (int dx = -4; dx <= 4; ++dx) {
+                if (!dx && !dy) continue;
+                const int yy = std::clamp(y + dy, 0, 8), xx = std::clamp(x + dx, 0, 19);
+                c = (c << 1) | std::uint64_t(im(std::size_t(yy), std::size_t(xx)) < im(std::size_t(y), std::size_t(x)));
+            }
+        return c;
+    };
+    const int y = 4, x = 10;
+    for (int d = 0; d < 4; ++d)
+        CHECK(sgm.matching_costs()[(std::size_t(y) * 20 + std::size_t(x)) * 4 + std::size_t(d)] == std::popcount(census(l, y, x) ^ census(r, y, x - d)));
+}
+
+TEST_CASE("sgm: accuracy on a synthetic textured pair, identical with any thread count")
+{
+    Rng rng(3);
+    const auto pair = make_synthetic_stereo(160, 96, 28.f, rng);
+    SgmOptions o;
+    o.num_disparities = 32;
+    StereoSgm sgm(o);
+    const auto d1 = sgm.match(pair.left.view(), pair.right.view());
+    ThreadPool pool(3);
+    const auto d3 = sgm.match(pair.left.view(), pair.right.view(), &pool);
+    CHECK(d1.pixels() == d3.pixels());
+    o.reference_kernels = true;
+    StereoSgm ref(o);
+    CHECK(ref.match(pair.left.view(), pair.right.view()).pixels() == d1.pixels());
+
+    const auto r = bad_pixel_rates(pair.disparity.view(), d1.view(), 32);
+    INFO("bad1 " << r.bad1 << " bad3 " << r.bad3 << " density " << r.density);
+    CHECK(r.bad3 < 0.08);  // unmatched pixels count as bad: mostly the 5 % left invalid
+    CHECK(r.density > 0.9);
+    for (std::size_t y = 0; y < 96; ++y)
+        for (std::size_t x = 0; x < 31; ++x) CHECK_FALSE(valid_disparity(d1(y, x)));  // candidates off the right image
+
+    for (auto cost : {SgmCost::census, SgmCost::birchfield_tomasi})
+        for (auto paths : {SgmPaths::four, SgmPaths::three_way}) {
+            SgmOptions v;
+            v.num_disparities = 32, v.cost = cost, v.paths = paths;
+            const auto e = bad_pixel_rates(pair.disparity.view(), StereoSgm(v).match(pair.left.view(), pair.right.view()).view(), 32);
+            CHECK(e.bad3 < 0.1);
+        }
+}
+
+TEST_CASE("sgm: the right view's disparities agree with the left view's")
+{
+    Rng rng(4);
+    const auto pair = make_synthetic_stereo(128, 64, 20.f, rng);
+    SgmOptions o;
+    o.num_disparities = 24;
+    StereoSgm sgm(o);
+    const auto dl = sgm.match(pair.left.view(), pair.right.view());
+    const auto dr = sgm.match_right(pair.left.view(), pair.right.view());
+    std::size_t agree = 0, both = 0;
+    for (std::size_t y = 0; y < 64; ++y)
+        for (std::size_t x = 0; x < 128; ++x) {
+            if (!valid_disparity(dl(y, x))) continue;
+            const long xr = long(x) - std::lround(dl(y, x));
+            if (xr < 0 || !valid_disparity(dr(y, std::size_t(xr)))) continue;
+            ++both;
+            agree += std::abs(dr(y, std::size_t(xr)) - dl(y, x)) <= 1.f;
+        }
+    CHECK(both > 4000);
+    CHECK(double(agree) / double(both) > 0.97);
+    for (std::size_t y = 0; y < 64; ++y) CHECK_FALSE(valid_disparity(dr(y, 127)));  // its border is on the right
+}
+
+TEST_CASE("sgm: speckle filter removes small islands only")
+{
+    Image<float> d(8, 4, 1, 5.f);
+    d(1, 1) = 20.f;  // a 2-pixel island
+    d(1, 2) = 20.5f;
+    d(3, 7) = invalid_disparity;
+    filter_speckles(d.view(), 2, 1.f);
+    CHECK(d(1, 1) == invalid_disparity);
+    CHECK(d(1, 2) == invalid_disparity);
+    CHECK(d(0, 0) == 5.f);  // the big region stays
+    CHECK(d(3, 7) == invalid_disparity);
+    Image<float> e(8, 4, 1, 5.f);
+    e(1, 1) = 20.f, e(1, 2) = 20.5f, e(2, 1) = 21.f;
+    filter_speckles(e.view(), 2, 1.f);
+    CHECK(e(1, 1) == 20.f);  // 3 pixels: larger than the window
+}
+
+TEST_CASE("sgm: misuse is refused")
+{
+    SgmOptions o;
+    o.min_disparity = -4;
+    CHECK_THROWS_AS(StereoSgm{o}, parallax::Error);
+    Image<std::uint8_t> a(32, 8, 1), b(32, 8, 3);
+    StereoSgm sgm;  // 64 disparities
+    CHECK_THROWS_AS(sgm.match(a.view(), a.view()), parallax::Error);  // narrower than the range
+    CHECK_THROWS_AS(sgm.match(a.view(), b.view()), parallax::Error);  // RGB
+}
