@@ -117,7 +117,7 @@ TEST_CASE("kernels: reference activations match hand-computed values")
     CHECK(std::isnan(out[2]));
 }
 
-TEST_CASE_TEMPLATE("kernels: axpy, scale, add, mul_add, sum", T, float, double)
+TEST_CASE_TEMPLATE("kernels: axpy, scale, add, mul, mul_add, sum", T, float, double)
 {
     for (std::size_t n : lengths) {
         CAPTURE(n);
@@ -140,6 +140,11 @@ TEST_CASE_TEMPLATE("kernels: axpy, scale, add, mul_add, sum", T, float, double)
         kernels::add(x.data(), z.data(), a.data(), n);
         kernels::reference::add(x.data(), z.data(), b.data(), n);
         check_close(a, b, 0);
+
+        kernels::mul(x.data(), z.data(), a.data(), n);
+        kernels::reference::mul(x.data(), z.data(), b.data(), n);
+        check_close(a, b, 0);
+        for (std::size_t i = 0; i < n; ++i) CHECK(b[i] == x[i] * z[i]);
 
         kernels::mul_add(x.data(), s.data(), z.data(), a.data(), n);
         kernels::reference::mul_add(x.data(), s.data(), z.data(), b.data(), n);

@@ -150,6 +150,12 @@ void add(const T* a, const T* b, T* y, std::size_t n)
 {
     for (std::size_t i = 0; i < n; ++i) y[i] = a[i] + b[i];
 }
+// y = a * b (y may be a or b)
+template <class T>
+void mul(const T* a, const T* b, T* y, std::size_t n)
+{
+    for (std::size_t i = 0; i < n; ++i) y[i] = a[i] * b[i];
+}
 // y = x * s + t, elementwise (a per-channel affine map applied to one row)
 template <class T>
 void mul_add(const T* x, const T* s, const T* t, T* y, std::size_t n)
@@ -346,6 +352,13 @@ void add(const T* a, const T* b, T* y, std::size_t n)
 }
 
 template <class T>
+void mul(const T* a, const T* b, T* y, std::size_t n)
+{
+    using B = batch<T>;
+    map_n(n, y, [](B u, B v) { return u * v; }, [](T u, T v) { return u * v; }, a, b);
+}
+
+template <class T>
 void mul_add(const T* x, const T* s, const T* t, T* y, std::size_t n)
 {
     using B = batch<T>;
@@ -502,6 +515,13 @@ void add(const T* a, const T* b, T* y, std::size_t n)
 {
     if constexpr (detail::has_simd<T>) detail::fast::add(a, b, y, n);
     else reference::add(a, b, y, n);
+}
+
+template <class T>
+void mul(const T* a, const T* b, T* y, std::size_t n)
+{
+    if constexpr (detail::has_simd<T>) detail::fast::mul(a, b, y, n);
+    else reference::mul(a, b, y, n);
 }
 
 template <class T>

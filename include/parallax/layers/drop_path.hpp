@@ -1,0 +1,96 @@
+// parallax/layers/drop_path.hpp: DropPath (stochastic depth), drops whole samples of a residual branch.
+//
+// Shape-preserving, any rank. timm 0.4.12 semantics (SPEC §1.1): per sample keep = 1 - rate,
+// mask = floor(keep + U[0, 1)), y = x / keep * mask; the identity when rate == 0 or in eval mode
+// (Huang et al. 2016). Each train forward takes ctx.next_rng() (even at rate 0) and draws sample b's
+// U from its split(b), so the noise depends on the seed and the call order, never on the thread count.
+//   parallax::DropPath::bind<parallax::Shape<1024, 96>> dp;
+//   dp.rate = 0.0142857f;   // run-time: Swin's linspace(0, 0.1, 8) schedule
+#pragma once
+
+#include "parallax/core/kernels.hpp"
+#include "parallax/layers/concepts.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+namespace parallax {
+
+template <ShapeType InShape, class T = float>
+struct DropPathLayer {
+    using in_shape = InShape;
+    using out_shape = InShape;
+    using value_type = T;
+    static constexpr std::uint32_t version = 1;
+
+    float rate = 0.f;  // probability of dropping a sample's branch
+    struct Cache {
+        Tensor<Shape<1>, T> mask;  // (batch) 0 or 1 per sample; unused when inactive
+        T keep = T(1);
+        bool active = false;       // false: forward was the identity
+    };
+
+    void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& cache, Context& ctx) const
+    {
+        // timm divides by keep = 0 at rate 1 (NaN); refuse it instead.
+        PARALLAX_ASSERT(rate >= 0.f && rate < 1.f, "parallax::DropPath: rate must lie in [0, 1)");
+        y.resize(x.batch());
+        cache.active = false;
+        if (!ctx.training()) {
+            std::copy_n(x.data(), x.size(), y.data());
+            return;
+        }
+        const Rng call = ctx.next_rng();
+        if (rate == 0.f) {
+            std::copy_n(x.data(), x.size(), y.data());
+            return;
+        }
+        cache.active = true;
+        cache.keep = T(1) - T(rate);
+        cache.mask.resize(x.batch());
+        const T keep = cache.keep;
+        parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
+            for (std::size_t b = b0; b < b1; ++b) {
+                Rng r = call.split(b);
+                const T m = std::floor(keep + T(r.uniform()));
+                cache.mask[b] = m;
+                const T* xs = x.sample(b);
+                T* ys = y.sample(b);
+                for (std::size_t i = 0; i < InShape::size; ++i) ys[i] = xs[i] / keep * m;
+            }
+        });
+    }
+
+    void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
+                  Tensor<in_shape, T>& dx, Cache& cache, Context& ctx)
+    {
+        dx.resize(x.batch());
+        if (!cache.active) {
+            std::copy_n(dy.data(), dy.size(), dx.data());
+            return;
+        }
+        PARALLAX_ASSERT(cache.mask.batch() == x.batch(), "parallax::DropPath: backward needs the cache of a forward on the same batch");
+        const T keep = cache.keep;
+        parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
+            for (std::size_t b = b0; b < b1; ++b) {
+                const T m = cache.mask[b];
+                const T* g = dy.sample(b);
+                T* d = dx.sample(b);
+                for (std::size_t i = 0; i < InShape::size; ++i) d[i] = g[i] * m / keep;
+            }
+        });
+    }
+
+    template <class F>
+    void visit_parameters(F&&)
+    {
+    }
+};
+
+struct DropPath {
+    template <ShapeType InShape, class T = float>
+    using bind = DropPathLayer<InShape, T>;
+};
+
+}  // namespace parallax
