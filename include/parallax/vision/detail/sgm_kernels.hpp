@@ -185,7 +185,7 @@ inline void sgm_track_right_simd(const std::uint16_t* sp, std::size_t n, std::ui
     static_assert(B::size <= 64, "parallax::vision: SIMD registers wider than 64 lanes of uint16 are not expected");
     std::size_t d = 0;
     B lanes = B::load_aligned(iota.data());
-    const B step(std::uint16_t(B::size));
+    const B step(static_cast<std::uint16_t>(B::size));
     for (; d + B::size <= n; d += B::size, lanes += step) {
         const B v = B::load_unaligned(sp + d), c = B::load_unaligned(rev_cost + d);
         const auto lt = v < c;
