@@ -16,11 +16,13 @@
 #include "parallax/render/target.hpp"
 
 #include <Eigen/Core>
+#include <xsimd/xsimd.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 
 namespace parallax::render {
 
@@ -48,6 +50,7 @@ inline Edge make_edge(const ScreenVertex& p, const ScreenVertex& q) noexcept
     return ed;
 }
 
+template <class Arch>
 inline void raster_triangle(ScreenVertex p0, ScreenVertex p1, ScreenVertex p2, std::uint32_t id, RasterBuffers& buf) noexcept
 {
     float area = (p1.x - p0.x) * (p2.y - p0.y) - (p1.y - p0.y) * (p2.x - p0.x);
@@ -74,26 +77,57 @@ inline void raster_triangle(ScreenVertex p0, ScreenVertex p1, ScreenVertex p2, s
     // come out nearer than it is.
     const float iz_max = std::max({p0.iz, p1.iz, p2.iz}), iz_min = std::min({p0.iz, p1.iz, p2.iz});
     const int xa = int(x_lo), xb = int(x_hi), ya = int(y_lo), yb = int(y_hi);
-    const int w = buf.width;
-    float* PARALLAX_RESTRICT zrow = buf.inv_depth.data();
-    std::uint32_t* PARALLAX_RESTRICT idrow = buf.triangle.data();
+    const std::size_t w = std::size_t(buf.width);
     for (int y = ya; y <= yb; ++y) {
         const float fy = float(y);
         const float r0 = e0.b * (fy - e0.oy), r1 = e1.b * (fy - e1.oy), r2 = e2.b * (fy - e2.oy);
         const float zr = zb * fy + zc;
-        float* PARALLAX_RESTRICT zp = zrow + std::size_t(y) * std::size_t(w);
-        std::uint32_t* PARALLAX_RESTRICT ip = idrow + std::size_t(y) * std::size_t(w);
-        for (int x = xa; x <= xb; ++x) {
-            const float fx = float(x);
-            const float w0 = e0.a * (fx - e0.ox) + r0;
-            const float w1 = e1.a * (fx - e1.ox) + r1;
-            const float w2 = e2.a * (fx - e2.ox) + r2;
-            const bool inside = (w0 > 0.f || (w0 == 0.f && e0.owns_zero)) && (w1 > 0.f || (w1 == 0.f && e1.owns_zero)) &&
-                                (w2 > 0.f || (w2 == 0.f && e2.owns_zero));
-            const float iz = std::clamp(za * fx + zr, iz_min, iz_max);
-            const bool pass = inside && iz > zp[x];
-            zp[x] = pass ? iz : zp[x];
-            ip[x] = pass ? id : ip[x];
+        float* PARALLAX_RESTRICT zp = buf.inv_depth.data() + std::size_t(y) * w;
+        std::uint32_t* PARALLAX_RESTRICT ip = buf.triangle.data() + std::size_t(y) * w;
+        if constexpr (!std::is_same_v<Arch, xsimd::unavailable>) {
+            // Whole batches, also past xb (masked off): every pixel of every triangle goes through
+            // the same arithmetic, which the shared-edge rule relies on. Buffers carry one batch
+            // of padding past the last row.
+            using B = xsimd::batch<float, Arch>;
+            using U = xsimd::batch<std::uint32_t, Arch>;
+            alignas(64) float lane[B::size];
+            for (std::size_t i = 0; i < B::size; ++i) lane[i] = float(i);
+            const B offs = B::load_aligned(lane);
+            const B a0(e0.a), a1(e1.a), a2(e2.a), ox0(e0.ox), ox1(e1.ox), ox2(e2.ox), rr0(r0), rr1(r1), rr2(r2);
+            const B zero(0.f), vza(za), vzr(zr), lo(iz_min), hi(iz_max);
+            const B last = B(float(xb));
+            const auto own0 = B(e0.owns_zero ? 1.f : 0.f) != zero, own1 = B(e1.owns_zero ? 1.f : 0.f) != zero,
+                       own2 = B(e2.owns_zero ? 1.f : 0.f) != zero;
+            const B fid = xsimd::bitwise_cast<B>(U(id));
+            for (int x = xa; x <= xb; x += int(B::size)) {
+                const B fx = B(float(x)) + offs;
+                const B w0 = xsimd::fma(a0, fx - ox0, rr0), w1 = xsimd::fma(a1, fx - ox1, rr1), w2 = xsimd::fma(a2, fx - ox2, rr2);
+                const auto inside = ((w0 > zero) | ((w0 == zero) & own0)) & ((w1 > zero) | ((w1 == zero) & own1)) &
+                                    ((w2 > zero) | ((w2 == zero) & own2)) & (fx <= last);
+                B iz = xsimd::fma(vza, fx, vzr);
+                iz = xsimd::select(iz < lo, lo, iz);  // select, not min/max: GCC 12 warns inside xsimd's AVX-512 min
+                iz = xsimd::select(iz > hi, hi, iz);
+                const B old = B::load_unaligned(zp + x);
+                const auto pass = inside & (iz > old);
+                xsimd::select(pass, iz, old).store_unaligned(zp + x);
+                // Ids ride through the float blend as bit patterns (a blend never alters bits).
+                const B oid = xsimd::bitwise_cast<B>(U::load_unaligned(ip + x));
+                xsimd::bitwise_cast<U>(xsimd::select(pass, fid, oid)).store_unaligned(ip + x);
+            }
+        } else {
+            for (int x = xa; x <= xb; ++x) {
+                const float fx = float(x);
+                const float w0 = e0.a * (fx - e0.ox) + r0;
+                const float w1 = e1.a * (fx - e1.ox) + r1;
+                const float w2 = e2.a * (fx - e2.ox) + r2;
+                const bool inside = (w0 > 0.f || (w0 == 0.f && e0.owns_zero)) && (w1 > 0.f || (w1 == 0.f && e1.owns_zero)) &&
+                                    (w2 > 0.f || (w2 == 0.f && e2.owns_zero));
+                const float iz = std::clamp(za * fx + zr, iz_min, iz_max);
+                if (inside && iz > zp[x]) {
+                    zp[x] = iz;
+                    ip[x] = id;
+                }
+            }
         }
     }
 }
@@ -106,6 +140,7 @@ inline ScreenVertex to_screen(const Eigen::Vector3f& p, const Intrinsics& k) noe
 }
 
 // Clips a triangle against z = near (Sutherland-Hodgman) and rasterizes the 1 or 2 pieces.
+template <class Arch>
 inline void clip_and_raster(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c, float near,
                             const Intrinsics& k, std::uint32_t id, RasterBuffers& buf) noexcept
 {
@@ -132,12 +167,13 @@ inline void clip_and_raster(const Eigen::Vector3f& a, const Eigen::Vector3f& b, 
     ScreenVertex prev = to_screen(out[1], k);
     for (int i = 2; i < n; ++i) {
         const ScreenVertex cur = to_screen(out[i], k);
-        raster_triangle(s0, prev, cur, id, buf);
+        raster_triangle<Arch>(s0, prev, cur, id, buf);
         prev = cur;
     }
 }
 
 // Fills the visibility buffer (inverse depth and triangle id per sample) for camera pose + intrinsics k.
+template <class Arch = xsimd::default_arch>
 inline void rasterize(const Scene& scene, const Camera& camera, const Intrinsics& k, RasterBuffers& buf)
 {
     buf.resize(k.width, k.height);
@@ -188,11 +224,11 @@ inline void rasterize(const Scene& scene, const Camera& camera, const Intrinsics
                 const int inside = int(cam[i0].z() > near) + int(cam[i1].z() > near) + int(cam[i2].z() > near);
                 if (inside == 0) continue;
                 if (inside < 3) {
-                    clip_and_raster(cam[i0], cam[i1], cam[i2], near, k, t, buf);
+                    clip_and_raster<Arch>(cam[i0], cam[i1], cam[i2], near, k, t, buf);
                     continue;
                 }
             }
-            raster_triangle(scr[i0], scr[i1], scr[i2], t, buf);
+            raster_triangle<Arch>(scr[i0], scr[i1], scr[i2], t, buf);
         }
     }
 }
@@ -211,14 +247,10 @@ inline Eigen::Vector3f shade_sample(const Scene& scene, std::uint32_t id, const 
     const Material& mat = scene.materials()[tri.material];
     Eigen::Vector3f n = tri.normal;
     if (tri.smooth) {
-        // Barycentric weights of p in the world-space triangle (p is on it up to rounding).
-        const auto& pos = scene.positions();
         const auto& nrm = scene.normals();
-        const Eigen::Vector3f v0 = pos[tri.v[0]], e1 = pos[tri.v[1]] - v0, e2 = pos[tri.v[2]] - v0, ep = p - v0;
-        const float d00 = e1.dot(e1), d01 = e1.dot(e2), d11 = e2.dot(e2), d20 = ep.dot(e1), d21 = ep.dot(e2);
-        const float inv = 1.f / (d00 * d11 - d01 * d01);
-        const float b1 = std::clamp((d11 * d20 - d01 * d21) * inv, 0.f, 1.f);
-        const float b2 = std::clamp((d00 * d21 - d01 * d20) * inv, 0.f, 1.f - b1);
+        const Eigen::Vector3f ep = p - scene.positions()[tri.v[0]];
+        const float b1 = std::clamp(tri.g1.dot(ep), 0.f, 1.f);
+        const float b2 = std::clamp(tri.g2.dot(ep), 0.f, 1.f - b1);
         n = ((1.f - b1 - b2) * nrm[tri.v[0]] + b1 * nrm[tri.v[1]] + b2 * nrm[tri.v[2]]).normalized();
     }
     if (mat.two_sided && n.dot(view) > 0.f) n = -n;

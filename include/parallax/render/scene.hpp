@@ -46,6 +46,8 @@ public:
         std::uint32_t material;
         bool smooth;                     // vertex normals differ: interpolate them
         Eigen::Vector3f normal;          // unit face normal (front side)
+        // Barycentric gradients: for p on the triangle, weight 1 = g1.(p - v0), weight 2 = g2.(p - v0).
+        Eigen::Vector3f g1, g2;
     };
     struct Range {
         std::uint32_t vertex_begin, vertex_count, triangle_begin, triangle_count;
@@ -99,6 +101,9 @@ public:
                 const Eigen::Vector3f &a = positions_[tri.v[0]], &b = positions_[tri.v[1]], &c = positions_[tri.v[2]];
                 const Eigen::Vector3f n = (b - a).cross(c - a);
                 tri.normal = n.norm() > 0 ? Eigen::Vector3f(n.normalized()) : Eigen::Vector3f(m.normals[t[0]]);
+                const float nn = n.squaredNorm();
+                tri.g1 = nn > 0 ? Eigen::Vector3f((c - a).cross(n) / nn) : Eigen::Vector3f::Zero();
+                tri.g2 = nn > 0 ? Eigen::Vector3f(n.cross(b - a) / nn) : Eigen::Vector3f::Zero();
                 tri.smooth = false;
                 for (int k = 0; k < 3; ++k) tri.smooth |= (normals_[tri.v[k]] - tri.normal).squaredNorm() > 1e-8f;
                 triangles_.push_back(tri);

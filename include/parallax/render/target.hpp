@@ -25,6 +25,7 @@ struct ScreenVertex {
 };
 // Per-sample visibility (inverse depth, triangle) and per-object vertex scratch.
 struct RasterBuffers {
+    static constexpr std::size_t padding = 16;
     int width = 0, height = 0;                 // raster resolution (2x the target's when supersampling)
     std::vector<float> inv_depth;              // (h, w); 0 = nothing drawn (infinitely far)
     std::vector<std::uint32_t> triangle;       // (h, w); Scene::no_triangle where nothing is drawn
@@ -36,8 +37,9 @@ struct RasterBuffers {
         if (w == width && h == height) return;
         width = w;
         height = h;
-        inv_depth.assign(std::size_t(w) * std::size_t(h), 0.f);
-        triangle.assign(std::size_t(w) * std::size_t(h), std::numeric_limits<std::uint32_t>::max());
+        // One SIMD batch (up to 16 lanes) of padding: the rasterizer reads and writes whole batches.
+        inv_depth.assign(std::size_t(w) * std::size_t(h) + padding, 0.f);
+        triangle.assign(std::size_t(w) * std::size_t(h) + padding, std::numeric_limits<std::uint32_t>::max());
     }
 };
 }  // namespace detail
