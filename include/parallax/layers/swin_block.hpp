@@ -1,0 +1,123 @@
+// parallax/layers/swin_block.hpp: one Swin Transformer block (Liu et al. 2021, Eq. 3), pre-norm.
+//
+// Shape<H, W, C> -> Shape<H, W, C>:  h = x + DropPath(WindowAttention(LN1(x)));
+//                                    y = h + DropPath(fc2(GELU(fc1(LN2(h)))))     (MLP ratio 4)
+// Parameter names follow timm's SwinTransformerBlock (norm1, attn.qkv, attn.proj,
+// attn.relative_position_bias_table, norm2, mlp.fc1, mlp.fc2), so the thesis code's state_dict
+// loads by name. The window clamp rule lives in WindowAttention. The drop-path rate is run-time.
+//   SwinBlock<3, 8, 4>::bind<Shape<32, 32, 96>> block;   // 3 heads, window 8, shift 4
+//   block.drop_path.rate = 0.0142857f;
+#pragma once
+
+#include "parallax/core/kernels.hpp"
+#include "parallax/layers/concepts.hpp"
+#include "parallax/layers/drop_path.hpp"
+#include "parallax/layers/gelu.hpp"
+#include "parallax/layers/layer_norm.hpp"
+#include "parallax/layers/linear.hpp"
+#include "parallax/layers/window_attention.hpp"
+
+namespace parallax {
+
+template <ShapeType InShape, std::size_t Heads, std::size_t Window, std::size_t Shift, std::size_t MlpRatio = 4, class T = float>
+struct SwinBlockLayer {
+    static_assert(InShape::rank == 3, "parallax::SwinBlock: input must be a token map Shape<H, W, C>");
+    using in_shape = InShape;
+    using out_shape = InShape;
+    using value_type = T;
+    static constexpr std::size_t channels = InShape::dim(2);
+    static constexpr std::size_t hidden = MlpRatio * channels;
+    using Hidden = with_last<InShape, hidden>;
+    static constexpr std::uint32_t version = 1;
+
+    LayerNormLayer<InShape, T> norm1;
+    WindowAttentionLayer<InShape, Heads, Window, Shift, T> attn;
+    LayerNormLayer<InShape, T> norm2;
+    struct Mlp {
+        LinearLayer<InShape, hidden, true, T> fc1;   // (4C, C)
+        GELULayer<Hidden, T> act;
+        LinearLayer<Hidden, channels, true, T> fc2;  // (C, 4C)
+    } mlp;
+    DropPathLayer<InShape, T> drop_path;  // one rate, drawn independently for each branch (timm)
+
+    static constexpr std::size_t window = decltype(attn)::window;
+    static constexpr std::size_t shift = decltype(attn)::shift;
+
+    struct Cache {
+        typename LayerNormLayer<InShape, T>::Cache norm1, norm2;
+        typename WindowAttentionLayer<InShape, Heads, Window, Shift, T>::Cache attn;
+        typename DropPathLayer<InShape, T>::Cache drop1, drop2;
+        typename LinearLayer<InShape, hidden, true, T>::Cache fc1;
+        typename LinearLayer<Hidden, channels, true, T>::Cache fc2;
+        typename GELULayer<Hidden, T>::Cache act;
+        Tensor<InShape, T> n1, a, a_drop, h, n2, f2, f2_drop;   // (H, W, C) each
+        Tensor<Hidden, T> f1, g;                               // (H, W, 4C)
+        Tensor<InShape, T> d_c, d_c2, dh;                      // backward scratch
+        Tensor<Hidden, T> d_hidden, d_hidden2;
+    };
+
+    void init(Rng& rng)
+    {
+        Rng a = rng.split(0), b = rng.split(1), c = rng.split(2);
+        norm1.init(a);
+        norm2.init(a);
+        attn.init(b);
+        // timm _init_weights: every Linear trunc_normal(0.02), bias 0.
+        fill_truncated_normal(mlp.fc1.weight.value, c, T(0), T(0.02), T(-2), T(2));
+        mlp.fc1.bias.value.zero();
+        fill_truncated_normal(mlp.fc2.weight.value, c, T(0), T(0.02), T(-2), T(2));
+        mlp.fc2.bias.value.zero();
+    }
+
+    void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& c, Context& ctx) const
+    {
+        norm1.forward(x, c.n1, c.norm1, ctx);
+        attn.forward(c.n1, c.a, c.attn, ctx);
+        drop_path.forward(c.a, c.a_drop, c.drop1, ctx);
+        c.h.resize(x.batch());
+        kernels::add(x.data(), c.a_drop.data(), c.h.data(), x.size());
+        norm2.forward(c.h, c.n2, c.norm2, ctx);
+        mlp.fc1.forward(c.n2, c.f1, c.fc1, ctx);
+        mlp.act.forward(c.f1, c.g, c.act, ctx);
+        mlp.fc2.forward(c.g, c.f2, c.fc2, ctx);
+        drop_path.forward(c.f2, c.f2_drop, c.drop2, ctx);
+        y.resize(x.batch());
+        kernels::add(c.h.data(), c.f2_drop.data(), y.data(), x.size());
+    }
+
+    void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
+                  Tensor<in_shape, T>& dx, Cache& c, Context& ctx)
+    {
+        // MLP branch: dy flows to h directly and through the branch.
+        drop_path.backward(c.f2, c.f2_drop, dy, c.d_c, c.drop2, ctx);
+        mlp.fc2.backward(c.g, c.f2, c.d_c, c.d_hidden, c.fc2, ctx);
+        mlp.act.backward(c.f1, c.g, c.d_hidden, c.d_hidden2, c.act, ctx);
+        mlp.fc1.backward(c.n2, c.f1, c.d_hidden2, c.d_c2, c.fc1, ctx);
+        norm2.backward(c.h, c.n2, c.d_c2, c.dh, c.norm2, ctx);
+        kernels::add(c.dh.data(), dy.data(), c.dh.data(), x.size());
+        // Attention branch.
+        drop_path.backward(c.a, c.a_drop, c.dh, c.d_c, c.drop1, ctx);
+        attn.backward(c.n1, c.a, c.d_c, c.d_c2, c.attn, ctx);
+        norm1.backward(x, c.n1, c.d_c2, dx, c.norm1, ctx);
+        kernels::add(dx.data(), c.dh.data(), dx.data(), x.size());
+        (void)y;
+    }
+
+    template <class F>
+    void visit_parameters(F&& f)
+    {
+        norm1.visit_parameters(prefixed("norm1", f));
+        attn.visit_parameters(prefixed("attn", f));
+        norm2.visit_parameters(prefixed("norm2", f));
+        mlp.fc1.visit_parameters(prefixed("mlp.fc1", f));
+        mlp.fc2.visit_parameters(prefixed("mlp.fc2", f));
+    }
+};
+
+template <std::size_t Heads, std::size_t Window, std::size_t Shift = 0, std::size_t MlpRatio = 4>
+struct SwinBlock {
+    template <ShapeType InShape, class T = float>
+    using bind = SwinBlockLayer<InShape, Heads, Window, Shift, MlpRatio, T>;
+};
+
+}  // namespace parallax
