@@ -136,6 +136,17 @@ TEST_CASE("Conv2d: forward matches a naive loop")
     check_forward<Stride2>(2, 2);
     check_forward<Patch>(3, 2);
     check_forward<Point>(4, 2);
+
+    // An empty batch is a no-op, not a crash.
+    Pad1 l;
+    Pad1::Cache c;
+    Context ctx;
+    Tensor<Pad1::in_shape, double> x(0), dx;
+    Tensor<Pad1::out_shape, double> y, dy(0);
+    l.forward(x, y, c, ctx);
+    l.backward(x, y, dy, dx, c, ctx);
+    CHECK(y.batch() == 0);
+    CHECK(dx.batch() == 0);
 }
 
 TEST_CASE("Conv2d: blocks, threads and the 1x1 path agree with naive loops at a larger size")

@@ -120,6 +120,7 @@ void conv2d_forward(const Conv2dGeometry& g, std::size_t batch, const T* x, cons
                     std::vector<T>& col, ThreadPool* pool)
 {
     const std::size_t width = g.col_width(), rows = batch * g.ho;
+    if (rows == 0) return;
     const bool direct = g.k == 1 && g.stride == 1 && g.pad == 0;
     const std::size_t block = direct ? rows : conv2d_block_rows(g, rows, pool ? pool->size() : 1);
     if (!direct) col.resize(std::max(col.size(), block * g.wo * width));
@@ -150,6 +151,7 @@ void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, con
             for (std::size_t o = 0; o < g.out; ++o) acc[o] += double(dy[p * g.out + o]);
         for (std::size_t o = 0; o < g.out; ++o) dbias[o] += T(acc[o]);
     }
+    if (pixels == 0) return;
     if (g.k == 1 && g.stride == 1 && g.pad == 0) {
         gemm(Trans::yes, Trans::no, g.out, width, pixels, T(1), dy, g.out, x, width, T(1), dw, width, pool);
         gemm(Trans::no, Trans::no, pixels, width, g.out, T(1), dy, g.out, w, width, T(0), dx, width, pool);
