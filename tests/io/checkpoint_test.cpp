@@ -7,6 +7,7 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <set>
 #include <span>
 #include <string>
@@ -84,7 +85,12 @@ std::string load_error(const fs::path& p, std::string* what = nullptr)
 }
 
 std::vector<char> bytes_of(const fs::path& p) { return io::read_file(p); }
-void put(const fs::path& p, const std::vector<char>& b) { io::write_file_atomic(p, std::string_view(b.data(), b.size())); }
+// Damaged copies are written plainly: hundreds of atomic (fsynced) writes would only slow the test.
+void put(const fs::path& p, const std::vector<char>& b)
+{
+    fs::remove(p);  // a fresh inode: ext4 flushes files that are truncated and rewritten (auto_da_alloc)
+    std::ofstream(p, std::ios::binary).write(b.data(), static_cast<std::streamsize>(b.size()));
+}
 // Rewrites the trailing checksum, to build files that are damaged *and* self-consistent.
 void reseal(std::vector<char>& b)
 {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <set>
 #include <string>
@@ -24,7 +25,12 @@ io::Image8 pattern8(std::size_t w, std::size_t h, std::size_t c)
     return img;
 }
 std::vector<char> bytes_of(const fs::path& p) { return io::read_file(p); }
-void put(const fs::path& p, const std::vector<char>& b) { io::write_file_atomic(p, std::string_view(b.data(), b.size())); }
+// Damaged copies are written plainly: hundreds of atomic (fsynced) writes would only slow the test.
+void put(const fs::path& p, const std::vector<char>& b)
+{
+    fs::remove(p);  // a fresh inode: ext4 flushes files that are truncated and rewritten (auto_da_alloc)
+    std::ofstream(p, std::ios::binary).write(b.data(), static_cast<std::streamsize>(b.size()));
+}
 std::string error_id(const fs::path& p)
 {
     try {
