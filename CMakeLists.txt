@@ -51,12 +51,20 @@ configure_file(cmake/parallax.pc.in ${CMAKE_CURRENT_BINARY_DIR}/parallax.pc @ONL
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/parallax.pc DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
 
 set(PARALLAX_WARNINGS -Wall -Wextra)
+# -Werror only where the code is ours alone: the tests (portable flags, -O1). Examples and benches
+# are built with -march=native, where GCC 12 warns inside its own AVX-512 intrinsics (below).
+set(PARALLAX_TEST_WARNINGS ${PARALLAX_WARNINGS})
 if(PARALLAX_WERROR)
-    list(APPEND PARALLAX_WARNINGS -Werror)
+    list(APPEND PARALLAX_TEST_WARNINGS -Werror)
 endif()
 set(PARALLAX_FAST_FLAGS -O3)
 if(PARALLAX_NATIVE)
     list(APPEND PARALLAX_FAST_FLAGS -march=native)
+    # GCC 12's avx512fintrin.h initialises its "undefined" vectors from themselves, so every Eigen
+    # GEMM inlined with AVX-512 floods -Wmaybe-uninitialized (GCC PR 105593, fixed in GCC 13).
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+        list(APPEND PARALLAX_FAST_FLAGS -Wno-maybe-uninitialized)
+    endif()
 endif()
 
 if(PARALLAX_BUILD_TESTS)
