@@ -1,0 +1,162 @@
+#!/usr/bin/env bash
+# scripts/test.sh: install the dependencies, then build and run every test stage of parallax and
+# print one summary. The last line is "N passed, M failed" over all stages; the exit status is
+# non-zero if anything failed. CI runs exactly `bash scripts/test.sh` (.ci/run).
+#
+# Stages (each is counted; a build or setup that fails counts as one failed test):
+#   static      umbrella up to date (scripts/gen_umbrella.py --check), inline specifiers
+#               (scripts/check_inline.py and its self-test)
+#   cmake-gcc   GCC 12, -Wall -Wextra -Werror: tests, examples, benches built; ctest runs the
+#               doctest programs, the compile-fail cases and one self-containment check per header
+#   meson-clang Clang 14 through Meson (warning_level=2, werror): the same tests, compile-fail
+#               cases and header checks, so every test is built by both compilers
+#   one-tu      tests/one_tu_test.cpp compiled alone with Clang -ftime-trace, against a budget
+#   consumers   find_package after install, add_subdirectory, Meson subproject, pkg-config
+#
+# Environment: PARALLAX_BUILD_ROOT (default build-test), PARALLAX_JOBS (default nproc),
+# PARALLAX_ONE_TU_BUDGET_S (default 120), PARALLAX_SKIP_DEPS=1 (do not run install_deps.sh).
+# `--clean` wipes the build root first (CI starts from a clean clone anyway).
+set -uo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+repo="$(pwd)"
+t_start=$SECONDS
+
+root="${PARALLAX_BUILD_ROOT:-build-test}"
+jobs="${PARALLAX_JOBS:-$(nproc 2>/dev/null || echo 2)}"
+budget="${PARALLAX_ONE_TU_BUDGET_S:-120}"
+for arg in "$@"; do
+    case "$arg" in
+        --clean) rm -rf "$root" ;;
+        -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+        *) echo "test.sh: unknown argument '$arg' (try --help)" >&2; exit 2 ;;
+    esac
+done
+
+if [[ "${PARALLAX_SKIP_DEPS:-0}" != 1 ]]; then
+    bash scripts/install_deps.sh || { echo "test.sh: installing the dependencies failed"; echo "0 passed, 1 failed"; exit 1; }
+fi
+mkdir -p "$root/logs"
+root="$(cd "$root" && pwd)"
+logs="$root/logs"
+
+pick() { for c in "$@"; do command -v "$c" >/dev/null 2>&1 && { echo "$c"; return; }; done; echo "$1"; }
+gxx="$(pick g++-12 g++)"
+clangxx="$(pick clang++-14 clang++)"
+echo "test.sh: GCC $("$gxx" -dumpfullversion 2>/dev/null), Clang $("$clangxx" -dumpversion 2>/dev/null), $jobs jobs, build root $root"
+
+total_pass=0 total_fail=0
+summary=()
+record() {  # stage, passed, failed, seconds[, note]
+    total_pass=$((total_pass + $2))
+    total_fail=$((total_fail + $3))
+    summary+=("$(printf '%-12s %4d passed %4d failed %6ds  %s' "$1" "$2" "$3" "$4" "${5:-}")")
+}
+section() { echo; echo "=== $* ==="; }
+# Runs a command, shows its output, keeps a log; returns its status.
+logged() {  # logname, command...
+    local name="$1"; shift
+    "$@" 2>&1 | tee "$logs/$name.log"
+    return "${PIPESTATUS[0]}"
+}
+
+# ---------------------------------------------------------------------------------------------
+section "static checks"
+t0=$SECONDS; p=0; f=0
+if logged umbrella python3 scripts/gen_umbrella.py --check; then p=$((p + 1)); else f=$((f + 1)); fi
+if logged check_inline_self python3 scripts/check_inline.py --self-test; then p=$((p + 1)); else f=$((f + 1)); fi
+if logged check_inline python3 scripts/check_inline.py; then p=$((p + 1)); else f=$((f + 1)); fi
+record static "$p" "$f" $((SECONDS - t0))
+
+# ---------------------------------------------------------------------------------------------
+section "CMake + GCC ($gxx): build"
+t0=$SECONDS; p=0; f=0; note=""
+gcc_dir="$root/cmake-gcc"
+if logged cmake_gcc_configure cmake -S . -B "$gcc_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+        -DCMAKE_CXX_COMPILER="$gxx" -DPARALLAX_WERROR=ON -DPARALLAX_BUILD_TESTS=ON \
+        -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH=ON; then
+    # -k 0: build everything that can be built, so one broken test does not hide the others.
+    if logged cmake_gcc_build ninja -C "$gcc_dir" -j "$jobs" -k 0; then
+        p=$((p + 1))
+    else
+        f=$((f + 1)); note="build failed: $(grep -c '^FAILED:' "$logs/cmake_gcc_build.log") target(s), see $logs/cmake_gcc_build.log"
+    fi
+    section "CMake + GCC: ctest"
+    (cd "$gcc_dir" && logged ctest ctest -j "$jobs" --timeout 600 --output-on-failure)
+    line="$(grep -E '^[0-9]+% tests passed, [0-9]+ tests? failed out of [0-9]+' "$logs/ctest.log" | tail -n1)"
+    if [[ "$line" =~ ([0-9]+)\ tests?\ failed\ out\ of\ ([0-9]+) ]]; then
+        p=$((p + BASH_REMATCH[2] - BASH_REMATCH[1])); f=$((f + BASH_REMATCH[1]))
+    else
+        f=$((f + 1)); note="$note ctest did not report"
+    fi
+else
+    f=$((f + 1)); note="configure failed"
+fi
+record cmake-gcc "$p" "$f" $((SECONDS - t0)) "$note"
+
+# ---------------------------------------------------------------------------------------------
+section "Meson + Clang ($clangxx): build"
+t0=$SECONDS; p=0; f=0; note=""
+meson_dir="$root/meson-clang"
+if [[ -f "$meson_dir/build.ninja" ]]; then
+    setup=(meson setup --reconfigure "$meson_dir")  # Meson does not glob: pick up new tests
+else
+    setup=(meson setup "$meson_dir")
+fi
+if CXX="$clangxx" logged meson_setup "${setup[@]}" -Dwerror=true -Dwarning_level=2 -Doptimization=1 -Ddebug=false; then
+    if logged meson_build ninja -C "$meson_dir" -j "$jobs" -k 0; then
+        p=$((p + 1))
+    else
+        f=$((f + 1)); note="build failed: $(grep -c '^FAILED:' "$logs/meson_build.log") target(s), see $logs/meson_build.log"
+    fi
+    section "Meson + Clang: meson test"
+    logged meson_test meson test -C "$meson_dir" --no-rebuild --num-processes "$jobs" --print-errorlogs -t 1
+    get() { grep -E "^$1:" "$logs/meson_test.log" | tail -n1 | grep -oE '[0-9]+' || echo 0; }
+    ok=$(get Ok); xfail=$(get 'Expected Fail'); bad=$(get Fail); xpass=$(get 'Unexpected Pass'); tmo=$(get Timeout)
+    if grep -qE '^Ok:' "$logs/meson_test.log"; then
+        p=$((p + ok + xfail)); f=$((f + bad + xpass + tmo))
+    else
+        f=$((f + 1)); note="$note meson test did not report"
+    fi
+else
+    f=$((f + 1)); note="meson setup failed"
+fi
+record meson-clang "$p" "$f" $((SECONDS - t0)) "$note"
+
+# ---------------------------------------------------------------------------------------------
+section "one-TU compile time (budget ${budget} s)"
+t0=$SECONDS; p=0; f=0
+dep_flags=()
+for flag in $(pkg-config --cflags eigen3 nlohmann_json stb 2>/dev/null); do
+    [[ "$flag" == -I* && "$flag" != -I/usr/include && "$flag" != -I/usr/local/include ]] && dep_flags+=(-isystem "${flag#-I}")
+done
+if logged one_tu python3 scripts/time_one_tu.py --cxx "$clangxx" --out "$root/one-tu" --budget "$budget" -- \
+        -std=c++20 -O1 -Wall -Wextra -Werror -Iinclude "${dep_flags[@]}" -DEIGEN_DONT_PARALLELIZE \
+        -DDOCTEST_CONFIG_SUPER_FAST_ASSERTS -DPARALLAX_TEST_DATA_DIR="\"$repo/tests/data\""; then
+    p=1
+else
+    f=1
+fi
+# GCC's time for the same TU, from the CMake build's ninja log (measured under a parallel build).
+gcc_ms="$(awk '$4 ~ /one_tu_test\.cpp\.o$/ { d = $2 - $1 } END { if (d) print d }' "$gcc_dir/.ninja_log" 2>/dev/null)"
+note="$(grep -oE '[0-9.]+ s with' "$logs/one_tu.log" | head -n1 | sed 's/ with/ clang/')"
+[[ -n "$gcc_ms" ]] && note="$note, $(awk -v ms="$gcc_ms" 'BEGIN { printf "%.1f s", ms / 1000 }') gcc (in the parallel build)"
+record one-tu "$p" "$f" $((SECONDS - t0)) "$note"
+
+# ---------------------------------------------------------------------------------------------
+section "consumers"
+t0=$SECONDS; p=0; f=0
+CXX="$gxx" logged consumers bash tests/consumers/run.sh "$root/consumers"
+line="$(grep -E '^consumers: [0-9]+ passed, [0-9]+ failed' "$logs/consumers.log" | tail -n1)"
+if [[ "$line" =~ ([0-9]+)\ passed,\ ([0-9]+)\ failed ]]; then
+    p=${BASH_REMATCH[1]}; f=${BASH_REMATCH[2]}
+else
+    f=1
+fi
+record consumers "$p" "$f" $((SECONDS - t0))
+
+# ---------------------------------------------------------------------------------------------
+section "summary (logs in $logs)"
+printf '%s\n' "${summary[@]}"
+echo "total time $((SECONDS - t_start)) s"
+echo "$total_pass passed, $total_fail failed"
+[[ $total_fail -eq 0 ]]
