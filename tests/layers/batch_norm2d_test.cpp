@@ -2,6 +2,8 @@
 
 #include "parallax/autodiff/grad_check.hpp"
 #include "parallax/io/serialize.hpp"
+#include "parallax/layers/relu.hpp"
+#include "parallax/nets/sequential.hpp"
 #include "golden.hpp"
 
 #include <doctest/doctest.h>
@@ -182,6 +184,23 @@ TEST_CASE("BatchNorm2d: save/load round trip includes the running statistics")
     std::stringstream s2;
     io::save_state(a, s2);
     CHECK_THROWS_WITH_AS(io::load_state(other, s2, "memory"), doctest::Contains("tensor 'weight' has shape (5)"), io::Error);
+}
+
+TEST_CASE("BatchNorm2d: inside Sequential the state is named as a PyTorch state_dict")
+{
+    using Net = SequentialLayer<Shape<4, 4, 3>, double, BatchNorm2d, ReLU, BatchNorm2d>;
+    Net net;
+    std::vector<std::string> names;
+    for (const auto& r : io::collect_state(net)) names.push_back(r.name);
+    CHECK(names == std::vector<std::string>{"0.weight", "0.bias", "2.weight", "2.bias", "0.running_mean", "0.running_var",
+                                            "2.running_mean", "2.running_var"});
+    Tensor<Shape<4, 4, 3>, double> x(2);
+    Rng rng(5);
+    fill_normal(x, rng, 0.0, 1.0);
+    Context ctx{Mode::train};
+    auto rep = grad_check(net, x, ctx);
+    INFO(rep.worst);
+    CHECK(rep.max_error < 1e-6);
 }
 
 TEST_CASE("BatchNorm2d: golden values from PyTorch, a train step then eval (scripts/make_golden_norms.py)")
