@@ -103,6 +103,12 @@ TEST_CASE("NavEnv: crashing into a cylinder ends the episode with the penalty")
     CHECK(sum == doctest::Approx(env.state().position.x() - 0.0 - 5.0).epsilon(1e-4));
     CHECK(r->info.progress == doctest::Approx(4.25 / 30).epsilon(0.01));
     CHECK_THROWS_AS(env.step({0.f, 0.f, 0.f, 0.f}), parallax::Error);
+    // At full speed into a thin pole: the per-step broad phase must not lose it.
+    env.reset(empty_room({0, 0, 3}, {30, 0, 3}, {{Kind::cylinder, {9.f, 0.f, 0.f}, 0.25f, 6.f}}));
+    r = fly_until_done(env, {3.f, 0.f, 0.f, 0.f}, 50);
+    CHECK(env.state().velocity.x() > 2.5);
+    CHECK(r->info.contact == Contact::obstacle);
+    CHECK(env.state().position.x() == doctest::Approx(8.5).epsilon(0.01));
 }
 
 TEST_CASE("NavEnv: walls, floor and ceiling are crashes; outdoors leaving |y| <= 10 is one")

@@ -30,6 +30,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <utility>
+#include <vector>
 
 namespace parallax::sim {
 
@@ -224,10 +225,18 @@ public:
         const double before = (episode_.goal - state_.position).norm();
         const int n = stack_.multirotor().substeps_for(p_.policy_period);
         const double dt = p_.policy_period / n;
+        // Broad phase once per step: within one period the drone moves at most |v| T + a_max T^2 / 2,
+        // so only obstacles that close can be touched in any of the sub-steps.
+        const double t = p_.policy_period;
+        const double a_max = stack_.multirotor().collective_thrust_max() + stack_.multirotor().params().gravity;
+        const double reach = state_.velocity.norm() * t + 0.5 * a_max * t * t + p_.drone_radius;
+        near_.clear();
+        for (const render::Obstacle& o : episode_.world.obstacles)
+            if (distance_squared(o, state_.position) < reach * reach) near_.push_back(o);
         Contact hit = Contact::none;
         for (int i = 0; i < n && hit == Contact::none; ++i) {
             stack_.fly(state_, cmd, dt);
-            hit = contact(episode_.world, state_.position, p_.drone_radius);
+            hit = contact(near_, episode_.world.bounds, state_.position, p_.drone_radius);
         }
         NavInfo& info = result_.info;
         ++info.steps;
@@ -317,6 +326,7 @@ private:
     Episode episode_;
     MultirotorState state_;
     render::RenderTarget left_, right_;
+    std::vector<render::Obstacle> near_;  // the obstacles this step can reach
     StepResult result_;
     bool started_ = false;
 };
