@@ -9,9 +9,36 @@
 
 #include <doctest/doctest.h>
 
+#include <atomic>
+#include <cstdlib>
 #include <cstring>
 #include <map>
+#include <new>
 #include <vector>
+
+// Counts heap allocations, to show step() makes none (this program's operator new). GCC 12 takes the
+// replaced pair for a mismatch once it inlines them (-Wmismatched-new-delete); they do match.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n)
+{
+    ++g_allocations;
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void* operator new(std::size_t n, std::align_val_t a)
+{
+    ++g_allocations;
+    const std::size_t al = static_cast<std::size_t>(a);
+    if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
+    throw std::bad_alloc();
+}
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 using namespace parallax;
 using namespace parallax::optim;
@@ -145,4 +172,22 @@ TEST_CASE("AdamW: the same bits with 1 and 3 threads, and a restored state conti
     const auto sd = snapshot(d, opt_d);
     REQUIRE(sd.size() == sa.size());
     CHECK(std::memcmp(sd.data(), sa.data(), sa.size() * sizeof(float)) == 0);
+}
+
+TEST_CASE("AdamW: step() and zero_grad() do not allocate, with or without a pool")
+{
+    using Net = LinearLayer<Shape<128>, 300, true, float>;
+    Net net;
+    Rng rng(9);
+    net.init(rng);
+    net.visit_parameters([&](std::string_view, auto& p) { fill_normal(p.grad, rng, 0.f, 1.f); });
+    ThreadPool pool(2);
+    AdamW opt(net, {.lr = 1e-3}, weight_decay_groups(), &pool);
+    opt.step();  // warm
+    const long before = g_allocations.load();
+    for (int k = 0; k < 3; ++k) opt.step();
+    opt.set_pool(nullptr);
+    opt.step();
+    opt.zero_grad();
+    CHECK(g_allocations.load() == before);
 }

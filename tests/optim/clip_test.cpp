@@ -41,6 +41,18 @@ TEST_CASE("clip_grad_norm: hand case, net overload, no change below the limit")
     CHECK(net.b0.grad[0] == doctest::Approx(3.0 / (5.0 + 1e-6)).epsilon(1e-15));
     CHECK(net.w0.grad[5] == doctest::Approx(4.0 / (5.0 + 1e-6)).epsilon(1e-15));
     CHECK_THROWS_AS(clip_grad_norm(net, -1.0), parallax::Error);
+
+    // A mild clip (factor 0.8), and torch's edge: max_norm == total still scales by total / (total + 1e-6).
+    MockNet<double> m;
+    m.b0.grad[0] = 3.0;
+    m.w0.grad[5] = 4.0;
+    clip_grad_norm(m, 4.0);
+    CHECK(m.b0.grad[0] == doctest::Approx(3.0 * 4.0 / (5.0 + 1e-6)).epsilon(1e-15));
+    const double total = grad_norm(ParamList<double>(m));
+    const double before = m.w0.grad[5];
+    clip_grad_norm(m, total);
+    CHECK(m.w0.grad[5] == doctest::Approx(before * total / (total + 1e-6)).epsilon(1e-15));
+    CHECK(m.w0.grad[5] < before);
 }
 
 TEST_CASE("clip_grad_norm: the norm does not depend on the thread count")
