@@ -1,5 +1,9 @@
 #include "parallax/optim/schedule.hpp"
 
+#include "parallax/io/json_config.hpp"
+#include "parallax/optim/adamw.hpp"
+#include "parallax/optim/losses.hpp"
+
 #include "golden.hpp"
 
 #include <doctest/doctest.h>
@@ -92,4 +96,36 @@ TEST_CASE("LrSchedule: picks a kind at run time and rejects unknown kinds")
     auto v = [&](const char* name, auto&) { names.emplace_back(name); };
     s.fields(v);
     CHECK(names == std::vector<std::string>{"kind", "constant", "warmup_cosine", "exponential"});
+}
+
+namespace {
+// A trainer's config, as an example program would declare it.
+struct TrainConfig {
+    AdamWOptions optim;
+    LrSchedule lr;
+    LossConfig loss;
+    template <class V>
+    void fields(V& v)
+    {
+        v("optim", optim);
+        v("lr", lr);
+        v("loss", loss);
+    }
+};
+}  // namespace
+
+TEST_CASE("LrSchedule, AdamWOptions, LossConfig: read from JSON with io/json_config.hpp")
+{
+    const auto cfg = parallax::io::config_from_string<TrainConfig>(R"({
+        "optim": {"lr": 5e-4, "weight_decay": 0.05},
+        "lr": {"kind": "warmup_cosine", "warmup_cosine": {"warmup_steps": 10, "total_steps": 60, "shifted": true}},
+        "loss": {"kind": "l1"}})");
+    CHECK(cfg.optim.lr == 5e-4);
+    CHECK(cfg.optim.eps == 1e-8);  // default kept
+    CHECK(cfg.lr.kind == "warmup_cosine");
+    CHECK(cfg.lr(10) == doctest::Approx(5e-4).epsilon(1e-15));
+    CHECK(cfg.lr(60) == 5e-6);
+    CHECK(cfg.loss.kind == "l1");
+    CHECK_THROWS_AS(parallax::io::config_from_string<TrainConfig>(R"({"lr": {"warmup_cosine": {"warmup": 3}}})"),
+                    parallax::io::Error);
 }
