@@ -5,14 +5,18 @@
 // loop is timed on one image and scaled to the batch. PyTorch runs in the same program through
 // bench/layers/conv2d_torch.py (Debian's /usr/bin/python3 with python3-torch, MKL-DNN), in the
 // faster of NCHW and channels_last, with OpenBLAS CPU detection free and passive OpenMP waits.
+// One-thread rows are timed twice: wall time, and process CPU time, which a machine shared with
+// other jobs does not inflate (wall time there counts the time the scheduler gave to others).
 // Usage: conv2d_bench [runs]
 #include "bench.hpp"
 
 #include "parallax/layers/conv2d.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <map>
 #include <string>
 #include <string_view>
@@ -23,8 +27,31 @@ namespace {
 struct Row {
     std::string name;
     std::size_t threads;
+    bool cpu_clock;
     double flop, naive, fwd, fwdbwd;
 };
+
+double cpu_seconds()
+{
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// bench::median_seconds on the process CPU clock.
+template <class F>
+double median_cpu_seconds(int runs, F&& f)
+{
+    f();
+    std::vector<double> t;
+    for (int i = 0; i < runs; ++i) {
+        const double a = cpu_seconds();
+        f();
+        t.push_back(cpu_seconds() - a);
+    }
+    std::sort(t.begin(), t.end());
+    return t[t.size() / 2];
+}
 
 template <class L>
 void naive_forward(const L& l, const float* x, float* y)
@@ -125,17 +152,18 @@ bool run(const char* name, std::size_t batch, int runs, std::vector<Row>& rows, 
     }
     const double flop = 2.0 * double(batch) * double(L::out_height * L::out_width) * double(Out) * double(9 * C);
     std::vector<float> ry(L::out_shape::size);
-    const double naive = bench::median_seconds(1, [&] { naive_forward(l, x.data(), ry.data()); }) * double(batch);
+    const double naive = median_cpu_seconds(1, [&] { naive_forward(l, x.data(), ry.data()); }) * double(batch);
     for (std::size_t threads : {1u, 2u}) {
         parallax::ThreadPool pool(threads);
         parallax::Context ctx;
         ctx.pool = &pool;
-        const double fwd = bench::median_seconds(runs, [&] { l.forward(x, y, cache, ctx); });
-        const double fb = bench::median_seconds(runs, [&] {
+        auto fwd = [&] { l.forward(x, y, cache, ctx); };
+        auto fb = [&] {
             l.forward(x, y, cache, ctx);
             l.backward(x, y, dy, dx, cache, ctx);
-        });
-        rows.push_back({name, threads, flop, naive, fwd, fb});
+        };
+        if (threads == 1) rows.push_back({name, threads, true, flop, naive, median_cpu_seconds(runs, fwd), median_cpu_seconds(runs, fb)});
+        rows.push_back({name, threads, false, flop, naive, bench::median_seconds(runs, fwd), bench::median_seconds(runs, fb)});
     }
     return true;
 }
@@ -157,7 +185,10 @@ int main(int argc, char** argv)
     if (!ok) return 1;
 
     // PyTorch, same shapes, each thread count.
-    std::map<std::pair<std::string, std::size_t>, std::pair<double, double>> torch_times;
+    struct TorchTimes {
+        double fwd, fb, fwd_cpu, fb_cpu;
+    };
+    std::map<std::pair<std::string, std::size_t>, TorchTimes> torch_times;
     std::map<std::pair<std::string, std::size_t>, std::string> torch_layout;
     const std::string input_file = "/tmp/parallax_conv2d_bench_shapes.txt";
     if (FILE* f = std::fopen(input_file.c_str(), "w")) {
@@ -171,9 +202,9 @@ int main(int argc, char** argv)
                                 " " + std::to_string(threads) + " " + std::to_string(runs) + " < " + input_file + " 2>/dev/null";
         if (FILE* p = popen(cmd.c_str(), "r")) {
             char name[256], layout[16];
-            double a, b;
-            while (std::fscanf(p, "%255s %lf %lf %15s", name, &a, &b, layout) == 4) {
-                torch_times[{name, threads}] = {a, b};
+            double a, b, c, d;
+            while (std::fscanf(p, "%255s %lf %lf %lf %lf %15s", name, &a, &b, &c, &d, layout) == 6) {
+                torch_times[{name, threads}] = {a, b, c, d};
                 torch_layout[{name, threads}] = layout;
             }
             pclose(p);
@@ -181,18 +212,21 @@ int main(int argc, char** argv)
     }
     if (torch_times.empty()) std::printf("# PyTorch: not available (/usr/bin/python3 with python3-torch)\n");
 
-    std::printf("%-20s %3s %8s | %8s %8s %6s | %8s %8s %6s | %s\n", "shape (HxWxC->Out)", "thr", "naive", "px fwd", "pt fwd", "px/pt",
-                "px f+b", "pt f+b", "px/pt", "pt layout");
+    std::printf("%-20s %3s %5s %8s | %8s %8s %6s | %8s %8s %6s | %s\n", "shape (HxWxC->Out)", "thr", "clock", "naive", "px fwd",
+                "pt fwd", "px/pt", "px f+b", "pt f+b", "px/pt", "pt layout");
     for (const auto& r : rows) {
         auto it = torch_times.find({r.name.substr(0, r.name.find(' ')), r.threads});
-        const double pt_f = it == torch_times.end() ? NAN : it->second.first;
-        const double pt_fb = it == torch_times.end() ? NAN : it->second.second;
+        const bool found = it != torch_times.end();
+        const double pt_f = !found ? NAN : r.cpu_clock ? it->second.fwd_cpu : it->second.fwd;
+        const double pt_fb = !found ? NAN : r.cpu_clock ? it->second.fb_cpu : it->second.fb;
         const std::string lay = it == torch_times.end() ? "-" : torch_layout[it->first];
         const double g = 1e-9;
-        std::printf("%-20s %3zu %8.2f | %8.1f %8.1f %6.2f | %8.1f %8.1f %6.2f | %s\n", r.name.c_str(), r.threads, r.flop / r.naive * g,
+        std::printf("%-20s %3zu %5s %8.2f | %8.1f %8.1f %6.2f | %8.1f %8.1f %6.2f | %s\n", r.name.c_str(), r.threads,
+                    r.cpu_clock ? "cpu" : "wall", r.flop / r.naive * g,
                     r.flop / r.fwd * g, r.flop / pt_f * g, pt_f / r.fwd, 3 * r.flop / r.fwdbwd * g, 3 * r.flop / pt_fb * g,
                     pt_fb / r.fwdbwd, lay.c_str());
     }
-    std::printf("# GFLOP/s; forward+backward counted as 3x the forward FLOPs; px/pt > 1 means parallax is faster\n");
+    std::printf("# GFLOP/s; forward+backward counted as 3x the forward FLOPs; px/pt > 1 means parallax is faster;\n"
+                "# naive: one image, CPU clock, scaled to the batch; clock cpu = process CPU time (1 thread only)\n");
     return 0;
 }

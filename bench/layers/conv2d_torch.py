@@ -1,9 +1,10 @@
 #!/usr/bin/python3
 """PyTorch baseline for bench/layers/conv2d_bench: torch.nn.Conv2d(C, Out, K, S, P) forward and forward+backward.
 
-Reads lines "name batch H W C Out K S P" on stdin, prints "name fwd_seconds fwdbwd_seconds layout" with
-the median of `runs` for the faster of NCHW and channels_last (both go through MKL-DNN when the build
-has it). Usage: conv2d_torch.py threads runs. Run with /usr/bin/python3 (Debian's python3-torch)."""
+Reads lines "name batch H W C Out K S P" on stdin, prints "name fwd fwdbwd fwd_cpu fwdbwd_cpu layout": the
+medians of `runs` in wall seconds and in process CPU seconds (the fair clock on a loaded machine with
+one thread), for the faster of NCHW and channels_last (both go through MKL-DNN when the build has it).
+Usage: conv2d_torch.py threads runs. Run with /usr/bin/python3 (Debian's python3-torch)."""
 import statistics
 import sys
 import time
@@ -12,13 +13,15 @@ import torch
 
 
 def median(runs, f):
+    """(wall, cpu) medians of f over `runs` calls after one warm-up call."""
     f()
-    t = []
+    wall, cpu = [], []
     for _ in range(runs):
-        a = time.perf_counter()
+        a, c = time.perf_counter(), time.process_time()
         f()
-        t.append(time.perf_counter() - a)
-    return statistics.median(t)
+        wall.append(time.perf_counter() - a)
+        cpu.append(time.process_time() - c)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def main():
@@ -48,9 +51,9 @@ def main():
                 conv(xg).backward(r)
 
             fb = median(runs, step)
-            if best is None or fwd + fb < best[0] + best[1]:
-                best = (fwd, fb, layout)
-        print(f"{name} {best[0]:.6e} {best[1]:.6e} {best[2]}", flush=True)
+            if best is None or fwd[1] + fb[1] < best[2] + best[3]:
+                best = (fwd[0], fb[0], fwd[1], fb[1], layout)
+        print(f"{name} {best[0]:.6e} {best[1]:.6e} {best[2]:.6e} {best[3]:.6e} {best[4]}", flush=True)
 
 
 if __name__ == "__main__":
