@@ -2,12 +2,17 @@
 
 #include "parallax/autodiff/grad_check.hpp"
 #include "parallax/io/serialize.hpp"
+#include "parallax/layers/conv2d.hpp"
 #include "parallax/layers/linear.hpp"
+#include "parallax/layers/max_pool2d.hpp"
+#include "parallax/layers/upsample.hpp"
 #include "parallax/nets/sequential.hpp"
 
 #include <doctest/doctest.h>
 
 #include <sstream>
+#include <string>
+#include <vector>
 
 using namespace parallax;
 
@@ -64,4 +69,24 @@ TEST_CASE("Flatten: save/load round trip")
     CHECK(io::collect_state(a).empty());
     io::load_state(b, s, "memory");
     CHECK(s.peek() == std::char_traits<char>::eof());
+}
+
+TEST_CASE("Flatten: ends a Sequential of the conv family; the whole chain passes the gradient check")
+{
+    using Net = SequentialLayer<Shape<6, 6, 2>, double, Conv2d<3, 3, 1, 1>, MaxPool2d<2>, Upsample2x, Conv2d<2, 1>, Flatten,
+                                Linear<4>>;
+    static_assert(Layer<Net>);
+    static_assert(std::is_same_v<Net::out_shape, Shape<4>>);
+    Net net;
+    Rng rng(3);
+    net.init(rng);
+    std::vector<std::string> names;
+    net.visit_parameters([&](std::string_view name, auto&) { names.emplace_back(name); });
+    CHECK(names == std::vector<std::string>{"0.weight", "0.bias", "3.weight", "3.bias", "5.weight", "5.bias"});
+    Tensor<Shape<6, 6, 2>, double> x(2);
+    fill_normal(x, rng, 0.0, 1.0);
+    Context ctx;
+    const auto rep = grad_check(net, x, ctx);
+    INFO(rep.worst);
+    CHECK(rep.max_error < 1e-7);
 }
