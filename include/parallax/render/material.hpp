@@ -20,12 +20,10 @@ enum class Texture : std::uint8_t { solid, checker, noise };
 namespace detail {
 inline float lattice_hash(std::int32_t ix, std::int32_t iy, std::uint32_t seed) noexcept
 {
-    std::uint32_t h = std::uint32_t(ix) * 0x8DA6B343u ^ std::uint32_t(iy) * 0xD8163841u ^ (seed + 1u) * 0xCB1AB31Fu;
-    h ^= h >> 13;
-    h *= 0x85EBCA6Bu;
-    h ^= h >> 16;
-    h *= 0xC2B2AE35u;
-    h ^= h >> 15;
+    // Two multiply-xorshift rounds: enough mixing for a texture, and cheap (this runs 4x per octave per pixel).
+    std::uint32_t h = (std::uint32_t(ix) * 0x8DA6B343u) ^ (std::uint32_t(iy) * 0xD8163841u) ^ seed;
+    h = (h ^ (h >> 15)) * 0x2C1B3C6Du;
+    h ^= h >> 12;
     return float(h >> 8) * 0x1.0p-24f;
 }
 // Value noise in [0, 1): hashed lattice values, smoothstep-blended (Perlin 1985 without gradients).

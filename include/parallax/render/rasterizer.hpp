@@ -278,6 +278,31 @@ inline void render(const Scene& scene, const Camera& camera, RenderTarget& targe
     const Eigen::Matrix3f& r = camera.rotation;
     const Eigen::Vector3f eye = camera.position;
     const float inf = std::numeric_limits<float>::infinity();
+    if (ss == 1) {  // the RL path: one sample per pixel, the ray stepped along the row
+        const Eigen::Vector3f step = r.col(0) / rk.fx;
+        for (int y = 0; y < k.height; ++y) {
+            Eigen::Vector3f ray = r * Eigen::Vector3f(-rk.cx / rk.fx, (float(y) - rk.cy) / rk.fy, 1.f);
+            const std::size_t row = std::size_t(y) * std::size_t(k.width);
+            for (int x = 0; x < k.width; ++x, ray += step) {
+                const std::size_t s = row + std::size_t(x);
+                const std::uint32_t id = buf.triangle[s];
+                Eigen::Vector3f colour;
+                if (id == Scene::no_triangle) {
+                    colour = detail::sky_colour(scene.lighting, ray);
+                    target.depth[s] = inf;
+                } else {
+                    const float z = 1.f / buf.inv_depth[s];
+                    target.depth[s] = z;
+                    colour = detail::shade_sample(scene, id, eye + z * ray, ray);
+                }
+                std::uint8_t* px = target.rgb.data() + 3 * s;
+                px[0] = detail::to_byte(colour.x());
+                px[1] = detail::to_byte(colour.y());
+                px[2] = detail::to_byte(colour.z());
+            }
+        }
+        return;
+    }
     const float weight = 1.f / float(ss * ss);
     for (int y = 0; y < k.height; ++y)
         for (int x = 0; x < k.width; ++x) {
