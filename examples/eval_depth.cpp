@@ -50,7 +50,7 @@ struct Row {
 std::map<std::string, std::string> parse(int argc, char** argv)
 {
     std::map<std::string, std::string> a{{"split", ""}, {"limit", "0"}, {"num-disparities", "64"}, {"merge", "as_is"},
-                                         {"match-width", "0"}, {"match-height", "0"}, {"threads", "0"}};
+                                         {"match-width", "0"}, {"match-height", "0"}, {"threads", "0"}, {"crop", ""}};
     for (int i = 1; i + 1 < argc; i += 2) a[std::string(argv[i]).substr(2)] = argv[i + 1];
     return a;
 }
@@ -63,7 +63,7 @@ int main(int argc, char** argv)
     if (!args.count("kitti") && !args.count("stereo")) {
         std::fprintf(stderr, "usage: eval_depth (--kitti ROOT [--split eigen|FILE] | --stereo ROOT [--split test]) [--limit N]\n"
                              "       [--num-disparities 64] [--match-width W --match-height H] [--merge as_is|reprojected]\n"
-                             "       [--checkpoint FILE] [--json OUT] [--md OUT] [--threads N]\n");
+                             "       [--crop eigen|garg|none] [--checkpoint FILE] [--json OUT] [--md OUT] [--threads N]\n");
         return 2;
     }
     if (args.count("checkpoint")) {
@@ -102,6 +102,10 @@ int main(int argc, char** argv)
         opt.match_height = std::stoul(args["match-height"]);
         opt.merge = args["merge"] == "reprojected" ? TwoWayMerge::reprojected : TwoWayMerge::as_is;
         StereoDepth stereo(opt);
+        // The Eigen crop is KITTI's; rendered stereo folders are scored on the whole frame.
+        if (args["crop"].empty()) args["crop"] = args.count("kitti") ? "eigen" : "none";
+        DepthEvalOptions eval;
+        eval.crop = args["crop"] == "eigen" ? DepthCrop::eigen : args["crop"] == "garg" ? DepthCrop::garg : DepthCrop::none;
         const std::size_t threads = std::stoul(args["threads"]);
         ThreadPool pool(threads ? threads : default_thread_count());
 
@@ -113,13 +117,13 @@ int main(int argc, char** argv)
             for (auto& [row, predict] : rows) {
                 Image<std::uint8_t> right = predict ? to_u8(predict(s.left).view()) : s.right;
                 const auto z = stereo.depth(s.left.view(), right.view(), s.fx, s.baseline, s.depth.width(), s.depth.height(), &pool);
-                row.mean.add(depth_errors(s.depth.view(), z.view()));
+                row.mean.add(depth_errors(s.depth.view(), z.view(), eval));
             }
             if ((i + 1) % 50 == 0) std::fprintf(stderr, "%zu / %zu\n", i + 1, count);
         }
 
         nlohmann::json report = {{"table", "II"}, {"images", count}, {"num_disparities", opt.sgm.num_disparities},
-                                 {"merge", args["merge"]}, {"crop", "eigen"}, {"max_depth", 80}, {"median_scaling", false},
+                                 {"merge", args["merge"]}, {"crop", args["crop"]}, {"max_depth", 80}, {"median_scaling", false},
                                  {"rows", nlohmann::json::array()}};
         std::string md = "| Method | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | images |\n|---|---|---|---|---|---|---|---|---|\n";
         for (const auto& [row, predict] : rows) {

@@ -7,6 +7,6 @@ root=$(cd "$here/../.." && pwd)
 out=${BUILD_DIR:-$root/build}/sgm_bench_opencv
 mkdir -p "$(dirname "$out")"
 ${CXX:-g++} -std=c++20 -O3 -march=native -Wall -Wextra -DEIGEN_DONT_PARALLELIZE -I"$root/include" -I"$root/bench" \
-    -isystem /usr/include/eigen3 $(pkg-config --cflags opencv4) "$here/sgm_bench.cpp" -o "$out" \
+    -isystem /usr/include/eigen3 -isystem /usr/include/stb $(pkg-config --cflags opencv4) "$here/sgm_bench.cpp" -o "$out" \
     $(pkg-config --libs-only-L opencv4) -lopencv_calib3d -lopencv_core -pthread
 "$out" "$@"
