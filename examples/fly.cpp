@@ -72,8 +72,8 @@ std::vector<Eigen::Vector2d> plan(const render::World& w, const Eigen::Vector3d&
         return std::pair<int, int>{std::clamp(int(std::lround((p.x() - x0) / cell)), 0, nx - 1),
                                    std::clamp(int(std::lround((p.y() - y0) / cell)), 0, ny - 1)};
     };
-    const auto [si, sj] = to_cell(start);
-    const auto [gi, gj] = to_cell(goal);
+    const std::pair<int, int> sc = to_cell(start), gc = to_cell(goal);
+    const int si = sc.first, sj = sc.second, gi = gc.first, gj = gc.second;  // plain ints: lambdas capture them
     std::vector<double> cost(blocked.size(), 1e30);
     std::vector<int> parent(blocked.size(), -1);
     using Item = std::pair<double, int>;

@@ -1,5 +1,7 @@
 #include "parallax/sim/nav_env.hpp"
 
+#include "parallax/io/json_config.hpp"
+
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -247,4 +249,24 @@ TEST_CASE("NavEnv: training maps draw the Poisson radius, evaluation maps fix it
         ne += ee.episode().world.obstacles.size();
     }
     CHECK(nt > ne);
+}
+
+TEST_CASE("NavEnvParams: loaded from JSON, nested flight parameters included, and written back")
+{
+    const auto p = io::config_from_string<NavEnvParams>(
+        R"({"evaluation": true, "time_limit": 40, "spawn_y": [-2, 2],
+            "flight": {"multirotor": {"mass": 0.9, "inertia": [0.01, 0.01, 0.02]}, "velocity": {"velocity_gain_xy": 2.5}}})");
+    CHECK(p.evaluation);
+    CHECK(p.time_limit == 40.0);
+    CHECK(p.spawn_y[1] == 2);
+    CHECK(p.flight.multirotor.mass == 0.9);
+    CHECK(p.flight.multirotor.inertia[2] == 0.02);
+    CHECK(p.flight.velocity.velocity_gain_xy == 2.5);
+    CHECK(p.flight.body_rate.gains[0] == 16.6);  // untouched defaults stay
+    const io::Json j = io::to_json(p);
+    CHECK(j["flight"]["multirotor"]["substep"] == 2.5e-3);
+    CHECK(io::config_from_string<NavEnvParams>(j.dump()).flight.multirotor.mass == 0.9);
+    CHECK_THROWS_AS(io::config_from_string<NavEnvParams>(R"({"flight": {"multirotor": {"mas": 1}}})"), io::Error);
+    IndoorNavEnv env(p);
+    CHECK(env.max_steps() == 400);
 }
