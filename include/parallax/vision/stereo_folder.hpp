@@ -77,6 +77,7 @@ public:
         if (width_ == 0 || height_ == 0 || !(fx_ > 0)) throw io::Error("format", file, "width, height and fx must be positive");
     }
 
+    const std::filesystem::path& root() const noexcept { return root_; }
     std::size_t size() const noexcept { return pairs_.size(); }
     std::size_t width() const noexcept { return width_; }
     std::size_t height() const noexcept { return height_; }
