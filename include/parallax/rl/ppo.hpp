@@ -1,0 +1,324 @@
+// parallax/rl/ppo.hpp: proximal policy optimisation (Schulman et al. 2017) with SB3's semantics (SPEC §4.4, Decision 18).
+//
+// Collect n_steps from each of N environments with the Gaussian policy, bootstrap truncated
+// episodes with V(final observation), compute GAE, then n_epochs passes of shuffled minibatches of
+// the clipped surrogate, the value loss (vf_coef) and the entropy bonus (ent_coef), with
+// per-minibatch advantage normalisation, global gradient clipping and AdamW. Actions are clipped
+// to the action space before the environment sees them; the buffer keeps the unclipped samples.
+// Deterministic evaluation acts with the mean. Everything random draws from one seeded stream.
+//   parallax::rl::Ppo<3, 1> ppo(config, seed);
+//   ppo.learn(envs, 200'000, [](const auto& stats) { ... return true; });
+#pragma once
+
+#include "parallax/optim/adamw.hpp"
+#include "parallax/optim/clip.hpp"
+#include "parallax/rl/actor_critic.hpp"
+#include "parallax/rl/concepts.hpp"
+#include "parallax/rl/rollout_buffer.hpp"
+#include "parallax/rl/running_norm.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <vector>
+
+namespace parallax::rl {
+
+struct PpoConfig {
+    std::size_t n_steps = 2048;      // per environment and rollout
+    std::size_t batch_size = 64;     // minibatch
+    std::size_t n_epochs = 10;
+    double gamma = 0.99;
+    double gae_lambda = 0.95;
+    double clip_range = 0.2;
+    double vf_coef = 0.5;
+    double ent_coef = 0.0;
+    double max_grad_norm = 0.5;
+    double learning_rate = 3e-4;
+    bool linear_lr_decay = false;    // SB3's linear schedule to 0 over the run
+    double adam_eps = 1e-5;
+    double weight_decay = 0.01;      // AdamW (the thesis swaps SB3's Adam for AdamW)
+    double log_std_init = 0.0;
+    bool normalize_advantage = true;
+    bool normalize_observations = false;  // VecNormalize-style running statistics
+
+    template <class V>
+    void fields(V& v)
+    {
+        v("n_steps", n_steps);
+        v("batch_size", batch_size);
+        v("n_epochs", n_epochs);
+        v("gamma", gamma);
+        v("gae_lambda", gae_lambda);
+        v("clip_range", clip_range);
+        v("vf_coef", vf_coef);
+        v("ent_coef", ent_coef);
+        v("max_grad_norm", max_grad_norm);
+        v("learning_rate", learning_rate);
+        v("linear_lr_decay", linear_lr_decay);
+        v("adam_eps", adam_eps);
+        v("weight_decay", weight_decay);
+        v("log_std_init", log_std_init);
+        v("normalize_advantage", normalize_advantage);
+        v("normalize_observations", normalize_observations);
+    }
+};
+
+struct PpoStats {
+    std::size_t steps = 0;              // environment steps so far (all environments)
+    std::size_t updates = 0;            // rollouts so far
+    double mean_episode_return = NAN;   // episodes that ended in the last rollout
+    std::size_t episodes = 0;
+    double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0, grad_norm = 0;
+};
+
+template <std::size_t ObsDim, std::size_t ActDim, std::size_t Hidden = 64>
+class Ppo {
+public:
+    static constexpr std::size_t observation_dim = ObsDim, action_dim = ActDim;
+    using Net = ActorCritic<ObsDim, ActDim, Hidden, float>;
+    using ObsShape = Shape<ObsDim>;
+
+    Ppo(const PpoConfig& cfg, std::uint64_t seed, ThreadPool* pool = nullptr)
+        : cfg_(cfg), rng_(seed), pool_(pool), params_(net_),
+          opt_(params_, {.lr = cfg.learning_rate, .eps = cfg.adam_eps, .weight_decay = cfg.weight_decay}, {}, pool)
+    {
+        PARALLAX_ASSERT(cfg.batch_size > 0 && cfg.n_steps > 0 && cfg.n_epochs > 0, "parallax::rl::Ppo: n_steps, batch_size and n_epochs must be > 0");
+        Rng init = rng_.split(0);
+        net_.init(init, cfg.log_std_init);
+    }
+
+    Net& net() noexcept { return net_; }
+    const PpoConfig& config() const noexcept { return cfg_; }
+    RunningNorm<ObsDim>& observation_norm() noexcept { return norm_; }
+    optim::AdamW<float>& optimizer() noexcept { return opt_; }
+    const PpoStats& stats() const noexcept { return stats_; }
+
+    // The deterministic action (the mean, clipped) for one raw observation.
+    template <Environment E>
+    typename E::Action act_deterministic(const typename E::Observation& obs)
+    {
+        static_assert(E::observation_dim == ObsDim && E::action_dim == ActDim,
+                      "parallax::rl::Ppo: the agent's observation/action sizes must equal the environment's");
+        Tensor<ObsShape> x(1);
+        prepare(obs.data(), x.data(), 1, false);
+        Tensor<Shape<ActDim>> mean;
+        typename Net::PolicyNet::Cache cache;
+        Context ctx{Mode::eval};
+        net_.pi.forward(x, mean, cache, ctx);
+        typename E::Action a;
+        for (std::size_t i = 0; i < ActDim; ++i) a[i] = std::clamp(mean[i], E::action_space.low[i], E::action_space.high[i]);
+        return a;
+    }
+
+    // Trains on `envs` (N copies of one environment type) for about `total_steps` environment steps
+    // (whole rollouts). `on_update(stats)` runs after each update; returning false stops early.
+    template <Environment E, class OnUpdate>
+    void learn(std::vector<E>& envs, std::size_t total_steps, OnUpdate&& on_update)
+    {
+        static_assert(E::observation_dim == ObsDim && E::action_dim == ActDim,
+                      "parallax::rl::Ppo: the agent's observation/action sizes must equal the environment's");
+        const std::size_t n = envs.size();
+        PARALLAX_ASSERT(n > 0, "parallax::rl::Ppo::learn: needs at least one environment");
+        buffer_.resize(cfg_.n_steps, n);
+        if (raw_.size() != n) {
+            raw_.assign(n, {});
+            episode_return_.assign(n, 0.0);
+            episode_index_.assign(n, 0);
+            for (std::size_t e = 0; e < n; ++e) raw_[e] = envs[e].reset(episode_seed(e, 0));
+        }
+        const std::size_t rollouts = std::max<std::size_t>(1, total_steps / (cfg_.n_steps * n));
+        Tensor<ObsShape> x(n), final_x(1);
+        Tensor<Shape<ActDim>> mean(n);
+        Tensor<Shape<1>> value(n), final_value(1);
+        typename Net::PolicyNet::Cache pi_cache;
+        typename Net::ValueNet::Cache vf_cache;
+        Context ctx{Mode::eval, pool_};
+        for (std::size_t r = 0; r < rollouts; ++r) {
+            if (cfg_.linear_lr_decay) opt_.set_lr(cfg_.learning_rate * (1.0 - double(r) / double(rollouts)));
+            double finished_return = 0;
+            std::size_t finished = 0;
+            for (std::size_t t = 0; t < cfg_.n_steps; ++t) {
+                std::vector<float> flat(n * ObsDim);
+                for (std::size_t e = 0; e < n; ++e) std::copy(raw_[e].begin(), raw_[e].end(), flat.begin() + e * ObsDim);
+                prepare(flat.data(), x.data(), n, true);
+                net_.pi.forward(x, mean, pi_cache, ctx);
+                net_.vf.forward(x, value, vf_cache, ctx);
+                Rng step_rng = rng_.split(1).split(stats_.steps / n + t);
+                for (std::size_t e = 0; e < n; ++e) {
+                    const std::size_t i = t * n + e;
+                    Rng noise = step_rng.split(e);
+                    typename E::Action a;
+                    float* stored = buffer_.actions.data() + i * ActDim;
+                    for (std::size_t k = 0; k < ActDim; ++k) {
+                        stored[k] = mean(e, k) + std::exp(net_.log_std.value[k]) * noise.normal();
+                        a[k] = std::clamp(stored[k], E::action_space.low[k], E::action_space.high[k]);
+                    }
+                    std::copy_n(x.sample(e), ObsDim, buffer_.observations.data() + i * ObsDim);
+                    buffer_.log_probs[i] = float(Net::log_prob(stored, mean.sample(e), net_.log_std.data()));
+                    buffer_.values[i] = value[e];
+                    const auto res = envs[e].step(a);
+                    double reward = res.reward;
+                    episode_return_[e] += res.reward;
+                    if (res.truncated && !res.terminated) {  // bootstrap the time limit (SB3)
+                        prepare(res.observation.data(), final_x.data(), 1, false);
+                        net_.vf.forward(final_x, final_value, vf_cache, ctx);
+                        reward += cfg_.gamma * final_value[0];
+                    }
+                    buffer_.rewards[i] = float(reward);
+                    buffer_.done[i] = res.terminated || res.truncated;
+                    if (buffer_.done[i]) {
+                        finished_return += episode_return_[e];
+                        ++finished;
+                        episode_return_[e] = 0;
+                        raw_[e] = envs[e].reset(episode_seed(e, ++episode_index_[e]));
+                    } else {
+                        raw_[e] = res.observation;
+                    }
+                }
+            }
+            // V of the observation after the last step, for the GAE bootstrap.
+            std::vector<float> flat(n * ObsDim);
+            for (std::size_t e = 0; e < n; ++e) std::copy(raw_[e].begin(), raw_[e].end(), flat.begin() + e * ObsDim);
+            prepare(flat.data(), x.data(), n, false);
+            net_.vf.forward(x, value, vf_cache, ctx);
+            buffer_.compute_gae(value.data(), cfg_.gamma, cfg_.gae_lambda);
+            stats_.steps += cfg_.n_steps * n;
+            stats_.episodes = finished;
+            stats_.mean_episode_return = finished ? finished_return / double(finished) : NAN;
+            update();
+            ++stats_.updates;
+            if (!on_update(stats_)) return;
+        }
+    }
+
+    // PPO epochs over the current buffer.
+    void update()
+    {
+        const std::size_t n = buffer_.size(), mb = std::min(cfg_.batch_size, n);
+        std::vector<std::size_t> order(n);
+        std::iota(order.begin(), order.end(), std::size_t{0});
+        Tensor<ObsShape> x(mb), dx;
+        Tensor<Shape<ActDim>> mean, dmean(mb);
+        Tensor<Shape<1>> value, dvalue(mb);
+        typename Net::PolicyNet::Cache pi_cache;
+        typename Net::ValueNet::Cache vf_cache;
+        Context ctx{Mode::train, pool_};
+        double pg_sum = 0, v_sum = 0, kl_sum = 0, clip_sum = 0, norm_sum = 0;
+        std::size_t batches = 0;
+        Rng shuffle = rng_.split(2).split(stats_.updates);
+        for (std::size_t epoch = 0; epoch < cfg_.n_epochs; ++epoch) {
+            shuffle.shuffle(order.begin(), order.end());
+            for (std::size_t start = 0; start + mb <= n; start += mb) {
+                std::vector<double> adv(mb);
+                double adv_mean = 0, adv_var = 0;
+                for (std::size_t j = 0; j < mb; ++j) {
+                    const std::size_t i = order[start + j];
+                    std::copy_n(buffer_.observations.data() + i * ObsDim, ObsDim, x.sample(j));
+                    adv[j] = buffer_.advantages[i];
+                    adv_mean += adv[j] / double(mb);
+                }
+                for (double a : adv) adv_var += (a - adv_mean) * (a - adv_mean);
+                // torch's std is unbiased; SB3 normalises with (A - mean) / (std + 1e-8), only for minibatches > 1.
+                const double adv_std = mb > 1 ? std::sqrt(adv_var / double(mb - 1)) : 1.0;
+                if (cfg_.normalize_advantage && mb > 1)
+                    for (double& a : adv) a = (a - adv_mean) / (adv_std + 1e-8);
+
+                net_.pi.forward(x, mean, pi_cache, ctx);
+                net_.vf.forward(x, value, vf_cache, ctx);
+                const float* log_std = net_.log_std.data();
+                std::vector<double> dlog_std(ActDim, 0.0);
+                double pg = 0, vl = 0;
+                for (std::size_t j = 0; j < mb; ++j) {
+                    const std::size_t i = order[start + j];
+                    const float* a = buffer_.actions.data() + i * ActDim;
+                    const double logp = Net::log_prob(a, mean.sample(j), log_std);
+                    const double ratio = std::exp(logp - double(buffer_.log_probs[i]));
+                    const double clipped = std::clamp(ratio, 1 - cfg_.clip_range, 1 + cfg_.clip_range);
+                    pg += -std::min(ratio * adv[j], clipped * adv[j]) / double(mb);
+                    // d(-min(r A, clip(r) A))/d logp: -r A where the unclipped term is the minimum or r is inside the clip range.
+                    const bool inside = ratio >= 1 - cfg_.clip_range && ratio <= 1 + cfg_.clip_range;
+                    const double dlogp = (inside || ratio * adv[j] <= clipped * adv[j]) ? -ratio * adv[j] / double(mb) : 0.0;
+                    for (std::size_t k = 0; k < ActDim; ++k) {
+                        const double sigma = std::exp(double(log_std[k]));
+                        const double z = (double(a[k]) - double(mean(j, k))) / sigma;
+                        dmean(j, k) = float(dlogp * z / sigma);
+                        dlog_std[k] += dlogp * (z * z - 1);
+                    }
+                    const double err = double(value[j]) - double(buffer_.returns[i]);
+                    vl += err * err / double(mb);
+                    dvalue[j] = float(cfg_.vf_coef * 2 * err / double(mb));
+                    kl_sum += ((ratio - 1) - (logp - double(buffer_.log_probs[i]))) / double(mb);  // SB3's approx_kl
+                    clip_sum += (std::abs(ratio - 1) > cfg_.clip_range ? 1.0 : 0.0) / double(mb);
+                }
+                opt_.zero_grad();
+                net_.pi.backward(x, mean, dmean, dx, pi_cache, ctx);
+                net_.vf.backward(x, value, dvalue, dx, vf_cache, ctx);
+                for (std::size_t k = 0; k < ActDim; ++k)
+                    net_.log_std.grad[k] += float(dlog_std[k] - cfg_.ent_coef);  // entropy = sum(log_std) + const
+                norm_sum += optim::clip_grad_norm(params_, cfg_.max_grad_norm, pool_);
+                opt_.step();
+                pg_sum += pg;
+                v_sum += vl;
+                ++batches;
+            }
+        }
+        stats_.policy_loss = pg_sum / double(batches);
+        stats_.value_loss = v_sum / double(batches);
+        stats_.approx_kl = kl_sum / double(batches);
+        stats_.clip_fraction = clip_sum / double(batches);
+        stats_.grad_norm = norm_sum / double(batches);
+        stats_.entropy = net_.entropy();
+    }
+
+    // Mean return of `episodes` deterministic episodes on copies of `env`, seeds seed.split(k).
+    template <Environment E>
+    double evaluate(E env, std::size_t episodes, std::uint64_t seed)
+    {
+        double total = 0;
+        Rng root(seed);
+        for (std::size_t k = 0; k < episodes; ++k) {
+            auto obs = env.reset(root.split(k).next_u64());
+            for (;;) {
+                const auto res = env.step(act_deterministic<E>(obs));
+                total += res.reward;
+                if (res.terminated || res.truncated) break;
+                obs = res.observation;
+            }
+        }
+        return total / double(episodes);
+    }
+
+private:
+    std::uint64_t episode_seed(std::size_t env, std::uint64_t episode) const
+    {
+        Rng r = rng_.split(3).split(env).split(episode);
+        return r.next_u64();
+    }
+
+    // Observation normalisation: statistics updated on collection batches only.
+    void prepare(const float* raw, float* out, std::size_t n, bool update_stats)
+    {
+        if (!cfg_.normalize_observations) {
+            std::copy_n(raw, n * ObsDim, out);
+            return;
+        }
+        if (update_stats) norm_.update(raw, n);
+        norm_.normalize(raw, out, n);
+    }
+
+    PpoConfig cfg_;
+    Rng rng_;
+    ThreadPool* pool_;
+    Net net_;
+    optim::ParamList<float> params_;
+    optim::AdamW<float> opt_;
+    RolloutBuffer<ObsDim, ActDim> buffer_;
+    RunningNorm<ObsDim> norm_;
+    PpoStats stats_;
+    std::vector<std::array<float, ObsDim>> raw_;  // each environment's current observation
+    std::vector<double> episode_return_;
+    std::vector<std::uint64_t> episode_index_;
+};
+
+}  // namespace parallax::rl
