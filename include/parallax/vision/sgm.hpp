@@ -48,11 +48,13 @@ struct SgmOptions {
 
 // Invalidate connected regions (4-neighbours whose disparities differ by at most `range`) of at most
 // `max_size` pixels, as OpenCV's filterSpeckles: small islands are usually mismatches.
-inline void filter_speckles(ImageView<float> disp, int max_size, float range)
+inline void filter_speckles(ImageView<float> disp, int max_size, float range, std::vector<std::int32_t>* scratch = nullptr)
 {
     if (max_size <= 0) return;
     const std::size_t w = disp.width, h = disp.height;
-    std::vector<std::int32_t> label(w * h, -1);
+    std::vector<std::int32_t> own;
+    std::vector<std::int32_t>& label = scratch ? *scratch : own;  // a caller's buffer saves 4 bytes/pixel of fresh pages per call
+    label.assign(w * h, -1);
     std::vector<std::size_t> stack, region;
     std::int32_t next = 0;
     for (std::size_t start = 0; start < w * h; ++start) {
@@ -134,23 +136,30 @@ public:
             aggregate<true>(pool);
             select<true>(out, pool);
         }
-        filter_speckles(out.view(), opt_.speckle_window, opt_.speckle_range);
+        filter_speckles(out.view(), opt_.speckle_window, opt_.speckle_range, &labels_);
     }
 
     // Disparity of the right view (right pixel x matches left pixel x + d), by matching the mirrored
     // pair: its invalid border is on the right, where the left view's is on the left.
     Image<float> match_right(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, ThreadPool* pool = nullptr)
     {
-        auto mirror = [](ImageView<const std::uint8_t> v) {
-            Image<std::uint8_t> m(v.width, v.height, 1);
+        Image<float> d;
+        match_right(left, right, d, pool);
+        return d;
+    }
+    void match_right(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, Image<float>& out, ThreadPool* pool = nullptr)
+    {
+        PARALLAX_ASSERT(left.channels == 1 && right.channels == 1 && left.width == right.width && left.height == right.height,
+                        "parallax::vision::StereoSgm::match_right: images must be grey and of the same size");
+        auto mirror = [](ImageView<const std::uint8_t> v, Image<std::uint8_t>& m) {
+            if (m.width() != v.width || m.height() != v.height) m = Image<std::uint8_t>(v.width, v.height, 1);
             for (std::size_t y = 0; y < v.height; ++y)
                 for (std::size_t x = 0; x < v.width; ++x) m(y, x) = v(y, v.width - 1 - x);
-            return m;
         };
-        const Image<std::uint8_t> ml = mirror(right), mr = mirror(left);
-        Image<float> d = match(ml.view(), mr.view(), pool);
-        for (std::size_t y = 0; y < d.height(); ++y) std::reverse(&d(y, 0), &d(y, 0) + d.width());
-        return d;
+        mirror(right, mirror_l_);
+        mirror(left, mirror_r_);
+        match(mirror_l_.view(), mirror_r_.view(), out, pool);
+        for (std::size_t y = 0; y < out.height(); ++y) std::reverse(&out(y, 0), &out(y, 0) + out.width());
     }
 
     // The aggregated cost volume of the last match, (H, W, D) with D innermost (for tests and tools).
@@ -167,20 +176,23 @@ private:
         census_r_.resize(w_ * h_);
         const int rx = opt_.census_radius_x, ry = opt_.census_radius_y;
         const auto dmin = std::ptrdiff_t(opt_.min_disparity);
+        (void)dmin;
         parallel_for(pool, h_, [&](std::size_t y0, std::size_t y1) {
             detail::census_transform(left.data, w_, h_, left.stride, rx, ry, census_l_.data(), y0, y1);
             detail::census_transform(right.data, w_, h_, right.stride, rx, ry, census_r_.data(), y0, y1);
+            // The right row reversed and padded on the far side with copies of its first pixel
+            // (candidates left of the image match its border): candidate d of pixel x is then
+            // rev[W - 1 - x + dmin + d], contiguous in d, a loop compilers vectorise.
+            std::vector<std::uint64_t> rev(w_ + std::size_t(dmin) + d_);
             for (std::size_t y = y0; y < y1; ++y) {
                 const std::uint64_t* cl = census_l_.data() + y * w_;
                 const std::uint64_t* cr = census_r_.data() + y * w_;
+                for (std::size_t i = 0; i < rev.size(); ++i) rev[i] = cr[i < w_ ? w_ - 1 - i : 0];
                 for (std::size_t x = 0; x < w_; ++x) {
                     std::uint16_t* c = cost_at(y, x);
                     const std::uint64_t v = cl[x];
-                    for (std::size_t d = 0; d < d_; ++d) {
-                        // Candidates left of the right image match its first column (a border replicate).
-                        const std::ptrdiff_t xr = std::max<std::ptrdiff_t>(std::ptrdiff_t(x) - dmin - std::ptrdiff_t(d), 0);
-                        c[d] = std::uint16_t(std::popcount(v ^ cr[xr]));
-                    }
+                    const std::uint64_t* r = rev.data() + (w_ - 1 - x + std::size_t(dmin));
+                    for (std::size_t d = 0; d < d_; ++d) c[d] = std::uint16_t(std::popcount(v ^ r[d]));
                 }
             }
         });
@@ -267,11 +279,17 @@ private:
         const std::size_t lines = std::size_t(kmax - kmin);
         const std::size_t chunks = std::min<std::size_t>(lines, pool ? pool->size() * 4 : 1);
         const std::size_t dp = d_ + 2;
+        if (band_buf_.size() < chunks) band_buf_.resize(chunks), band_min_.resize(chunks);
         parallel_for(pool, chunks, [&](std::size_t c0, std::size_t c1) {
             for (std::size_t c = c0; c < c1; ++c) {
                 const std::ptrdiff_t k0 = kmin + std::ptrdiff_t(c * lines / chunks), k1 = kmin + std::ptrdiff_t((c + 1) * lines / chunks);
                 const auto n = std::size_t(k1 - k0);
-                std::vector<std::uint16_t> buf(2 * n * dp, detail::sgm_inf), mins(2 * n);
+                // Kept between calls: only the padding (d = -1, D) must hold infinity, and nothing
+                // else writes there, so a buffer is filled once when it grows.
+                std::vector<std::uint16_t>& buf = band_buf_[c];
+                std::vector<std::uint16_t>& mins = band_min_[c];
+                if (buf.size() < 2 * n * dp) buf.assign(2 * n * dp, detail::sgm_inf);
+                if (mins.size() < 2 * n) mins.resize(2 * n);
                 for (std::ptrdiff_t t = 0; t < h; ++t) {
                     const std::ptrdiff_t y = dy > 0 ? t : h - 1 - t;
                     const std::ptrdiff_t xlo = std::max<std::ptrdiff_t>(0, k0 + s * y), xhi = std::min<std::ptrdiff_t>(w, k1 + s * y);
@@ -377,6 +395,9 @@ private:
     std::vector<std::uint16_t> cost_;  // (H, W, D) matching costs
     std::vector<std::uint16_t> sum_;   // (H, W, D) costs summed over the paths
     std::vector<std::uint64_t> census_l_, census_r_;  // (H, W)
+    std::vector<std::vector<std::uint16_t>> band_buf_, band_min_;  // per line band: L of the previous row
+    std::vector<std::int32_t> labels_;                 // speckle filter regions
+    Image<std::uint8_t> mirror_l_, mirror_r_;          // match_right's mirrored pair
 };
 
 }  // namespace parallax::vision
