@@ -274,3 +274,22 @@ TEST_CASE("render: the same scene and camera give byte-identical frames; a reuse
     CHECK(t1.rgb == t2.rgb);
     CHECK(std::memcmp(t1.depth.data(), t2.depth.data(), t1.depth.size() * sizeof(float)) == 0);
 }
+
+TEST_CASE("render: occlusion culling skips hidden objects and nothing else")
+{
+    Camera cam = Camera::from_hfov(64, 64, 91.f);
+    cam.look_at({0.f, 0.f, 1.f}, {10.f, 0.f, 1.f});
+    auto frame = [&](bool with_far, float far_y) {
+        Scene s;
+        s.add(make_box({0.5f, 3.f, 2.f}).translate({4.f, 0.f, 0.f}), Material::solid({0.9f, 0.9f, 0.9f}));
+        if (with_far) s.add(make_box({0.5f, 0.5f, 1.f}).translate({9.f, far_y, 0.5f}), Material::solid({0.9f, 0.1f, 0.1f}));
+        RenderTarget t;
+        render(s, cam, t);
+        return t;
+    };
+    const RenderTarget without = frame(false, 0.f), hidden = frame(true, 0.f), peeking = frame(true, 3.0f);
+    CHECK(hidden.rgb == without.rgb);
+    int red = 0;
+    for (std::size_t i = 0; i < peeking.depth.size(); ++i) red += peeking.depth[i] > 8.5f && peeking.depth[i] < 9.5f;
+    CHECK(red > 4);  // the far box sticks out beside the near one and is drawn
+}

@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <limits>
 #include <type_traits>
+#include <utility>
 
 namespace parallax::render {
 
@@ -172,6 +173,32 @@ inline void clip_and_raster(const Eigen::Vector3f& a, const Eigen::Vector3f& b, 
     }
 }
 
+// True when every pixel the object's box could cover already holds a surface nearer than the
+// box's nearest point: then nothing of the object can pass the depth test.
+inline bool occluded(const Scene::Object& obj, const Eigen::Matrix3f& rt, const Eigen::Vector3f& eye, float near,
+                     const Intrinsics& k, const RasterBuffers& buf) noexcept
+{
+    float z_min = std::numeric_limits<float>::max(), u0 = z_min, v0 = z_min, u1 = -z_min, v1 = -z_min;
+    for (int i = 0; i < 8; ++i) {
+        const Eigen::Vector3f corner(i & 1 ? obj.box_hi.x() : obj.box_lo.x(), i & 2 ? obj.box_hi.y() : obj.box_lo.y(),
+                                     i & 4 ? obj.box_hi.z() : obj.box_lo.z());
+        const Eigen::Vector3f p = rt * (corner - eye);
+        if (p.z() <= near) return false;  // the box reaches the camera: no bound worth testing
+        const ScreenVertex s = to_screen(p, k);
+        z_min = std::min(z_min, p.z());
+        u0 = std::min(u0, s.x), u1 = std::max(u1, s.x), v0 = std::min(v0, s.y), v1 = std::max(v1, s.y);
+    }
+    const int xa = std::max(0, int(std::floor(u0))), xb = std::min(k.width - 1, int(std::ceil(u1)));
+    const int ya = std::max(0, int(std::floor(v0))), yb = std::min(k.height - 1, int(std::ceil(v1)));
+    const float iz = 1.f / z_min;
+    for (int y = ya; y <= yb; ++y) {
+        const float* row = buf.inv_depth.data() + std::size_t(y) * std::size_t(k.width);
+        for (int x = xa; x <= xb; ++x)
+            if (!(row[x] > iz)) return false;
+    }
+    return true;
+}
+
 // Fills the visibility buffer (inverse depth and triangle id per sample) for camera pose + intrinsics k.
 template <class Arch = xsimd::default_arch>
 inline void rasterize(const Scene& scene, const Camera& camera, const Intrinsics& k, RasterBuffers& buf)
@@ -197,12 +224,24 @@ inline void rasterize(const Scene& scene, const Camera& camera, const Intrinsics
     const auto& materials = scene.materials();
     Eigen::Vector3f* PARALLAX_RESTRICT cam = buf.camera_vertices.data();
     ScreenVertex* PARALLAX_RESTRICT scr = buf.screen_vertices.data();
-    for (const auto& obj : scene.objects()) {
+    // Objects in view, nearest first, so near obstacles hide far ones before those are drawn.
+    buf.order.clear();
+    const auto& objects = scene.objects();
+    for (std::uint32_t o = 0; o < objects.size(); ++o) {
+        const auto& obj = objects[o];
         const Eigen::Vector3f c = rt * (obj.centre - eye);
         if (c.z() + obj.radius <= near) continue;
         bool outside = false;
         for (const auto& pl : planes) outside |= pl.dot(c) < -obj.radius;
         if (outside) continue;
+        const Eigen::Vector3f gap = (obj.box_lo - eye).cwiseMax(eye - obj.box_hi).cwiseMax(0.f);
+        buf.order.emplace_back(gap.norm(), o);
+    }
+    std::sort(buf.order.begin(), buf.order.end());
+    for (const auto& [distance, o] : buf.order) {
+        const auto& obj = objects[o];
+        const Eigen::Vector3f c = rt * (obj.centre - eye);
+        if (distance > 0.f && occluded(obj, rt, eye, near, k, buf)) continue;
         // Level of detail from the projected radius of the bounding sphere.
         const float pixels = obj.radius * k.fx / std::max(c.norm(), 1e-3f);
         const Scene::Range* lod = &scene.lods()[obj.lod_begin];

@@ -58,6 +58,7 @@ public:
         float radius;
         std::uint32_t lod_begin, lod_count;  // into lods(), finest first
         std::uint32_t material;
+        Eigen::Vector3f box_lo, box_hi;      // axis-aligned bounds of all levels (occlusion tests)
     };
 
     Lighting lighting;
@@ -113,6 +114,8 @@ public:
         obj.lod_count = std::uint32_t(lods_.size()) - obj.lod_begin;
         obj.centre = 0.5f * (lo + hi);
         obj.radius = 0.5f * (hi - lo).norm();
+        obj.box_lo = lo;
+        obj.box_hi = hi;
         objects_.push_back(obj);
         return std::uint32_t(objects_.size() - 1);
     }

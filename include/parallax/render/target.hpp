@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 namespace parallax::render {
@@ -31,6 +32,7 @@ struct RasterBuffers {
     std::vector<std::uint32_t> triangle;       // (h, w); Scene::no_triangle where nothing is drawn
     std::vector<Eigen::Vector3f> camera_vertices;  // (V of the largest level), camera frame
     std::vector<ScreenVertex> screen_vertices;     // (same)
+    std::vector<std::pair<float, std::uint32_t>> order;  // objects in view, nearest first
 
     void resize(int w, int h)
     {
