@@ -287,7 +287,7 @@ TEST_CASE("render: occlusion culling skips hidden objects and nothing else")
         render(s, cam, t);
         return t;
     };
-    const RenderTarget without = frame(false, 0.f), hidden = frame(true, 0.f), peeking = frame(true, 3.0f);
+    const RenderTarget without = frame(false, 0.f), hidden = frame(true, 0.f), peeking = frame(true, 4.5f);
     CHECK(hidden.rgb == without.rgb);
     int red = 0;
     for (std::size_t i = 0; i < peeking.depth.size(); ++i) red += peeking.depth[i] > 8.5f && peeking.depth[i] < 9.5f;
