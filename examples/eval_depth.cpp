@@ -115,8 +115,17 @@ int main(int argc, char** argv)
         for (std::size_t i = 0; i < count; ++i) {
             const Sample s = load(i);
             for (auto& [row, predict] : rows) {
-                Image<std::uint8_t> right = predict ? to_u8(predict(s.left).view()) : s.right;
-                const auto z = stereo.depth(s.left.view(), right.view(), s.fx, s.baseline, s.depth.width(), s.depth.height(), &pool);
+                if (!predict) {
+                    const auto z = stereo.depth(s.left.view(), s.right.view(), s.fx, s.baseline, s.depth.width(), s.depth.height(), &pool);
+                    row.mean.add(depth_errors(s.depth.view(), z.view(), eval));
+                    continue;
+                }
+                // A net predicts at its own size: the input is brought to it (the focal length with it),
+                // and the prediction quantised as the thesis does ((x * 255).astype(uint8)).
+                const Image<std::uint8_t> right = to_u8(predict(s.left).view());
+                const Image<std::uint8_t> left = resize_u8(s.left.view(), right.width(), right.height());
+                const double fx = s.fx * double(right.width()) / double(s.left.width());
+                const auto z = stereo.depth(left.view(), right.view(), fx, s.baseline, s.depth.width(), s.depth.height(), &pool);
                 row.mean.add(depth_errors(s.depth.view(), z.view(), eval));
             }
             if ((i + 1) % 50 == 0) std::fprintf(stderr, "%zu / %zu\n", i + 1, count);
