@@ -34,9 +34,11 @@ TEST_CASE("Mesh: transform moves points and normals, and a mirror keeps the wind
     CHECK(a.triangles.back()[0] >= n);
     CHECK(a.positions.back().x() > 4.f);
     // A hand-made triangle: normals are normalised on the way in.
-    Mesh t;
-    t.add_triangle(t.add_vertex({0.f, 0.f, 0.f}, {0.f, 0.f, 3.f}), t.add_vertex({1.f, 0.f, 0.f}, {0.f, 0.f, 3.f}),
-                   t.add_vertex({0.f, 1.f, 0.f}, {0.f, 0.f, 3.f}));
-    CHECK(t.normals[1].z() == doctest::Approx(1.f));
-    CHECK(outward(t, {0.2f, 0.2f, -1.f}));
+    Mesh tri;
+    const auto i0 = tri.add_vertex({0.f, 0.f, 0.f}, {0.f, 0.f, 3.f});
+    const auto i1 = tri.add_vertex({1.f, 0.f, 0.f}, {0.f, 0.f, 3.f});
+    const auto i2 = tri.add_vertex({0.f, 1.f, 0.f}, {0.f, 0.f, 3.f});
+    tri.add_triangle(i0, i1, i2);
+    CHECK(tri.normals[1].z() == doctest::Approx(1.f));
+    CHECK(outward(tri, {0.2f, 0.2f, -1.f}));
 }
