@@ -14,6 +14,7 @@
 #include "parallax/optim/clip.hpp"
 #include "parallax/rl/actor_critic.hpp"
 #include "parallax/rl/concepts.hpp"
+#include "parallax/rl/ppo_loss.hpp"
 #include "parallax/rl/rollout_buffer.hpp"
 #include "parallax/rl/running_norm.hpp"
 
@@ -207,55 +208,35 @@ public:
         double pg_sum = 0, v_sum = 0, kl_sum = 0, clip_sum = 0, norm_sum = 0;
         std::size_t batches = 0;
         Rng shuffle = rng_.split(2).split(stats_.updates);
+        std::vector<float> actions(mb * ActDim), old_logp(mb), returns(mb);
+        std::vector<double> adv(mb);
         for (std::size_t epoch = 0; epoch < cfg_.n_epochs; ++epoch) {
             shuffle.shuffle(order.begin(), order.end());
             for (std::size_t start = 0; start + mb <= n; start += mb) {
-                std::vector<double> adv(mb);
-                double adv_mean = 0, adv_var = 0;
                 for (std::size_t j = 0; j < mb; ++j) {
                     const std::size_t i = order[start + j];
                     std::copy_n(buffer_.observations.data() + i * ObsDim, ObsDim, x.sample(j));
+                    std::copy_n(buffer_.actions.data() + i * ActDim, ActDim, actions.data() + j * ActDim);
+                    old_logp[j] = buffer_.log_probs[i];
+                    returns[j] = buffer_.returns[i];
                     adv[j] = buffer_.advantages[i];
-                    adv_mean += adv[j] / double(mb);
                 }
-                for (double a : adv) adv_var += (a - adv_mean) * (a - adv_mean);
-                // torch's std is unbiased; SB3 normalises with (A - mean) / (std + 1e-8), only for minibatches > 1.
-                const double adv_std = mb > 1 ? std::sqrt(adv_var / double(mb - 1)) : 1.0;
-                if (cfg_.normalize_advantage && mb > 1)
-                    for (double& a : adv) a = (a - adv_mean) / (adv_std + 1e-8);
+                if (cfg_.normalize_advantage) normalize_advantages(adv);
 
                 net_.pi.forward(x, mean, pi_cache, ctx);
                 net_.vf.forward(x, value, vf_cache, ctx);
-                const float* log_std = net_.log_std.data();
-                std::vector<double> dlog_std(ActDim, 0.0);
-                double pg = 0, vl = 0;
-                for (std::size_t j = 0; j < mb; ++j) {
-                    const std::size_t i = order[start + j];
-                    const float* a = buffer_.actions.data() + i * ActDim;
-                    const double logp = Net::log_prob(a, mean.sample(j), log_std);
-                    const double ratio = std::exp(logp - double(buffer_.log_probs[i]));
-                    const double clipped = std::clamp(ratio, 1 - cfg_.clip_range, 1 + cfg_.clip_range);
-                    pg += -std::min(ratio * adv[j], clipped * adv[j]) / double(mb);
-                    // d(-min(r A, clip(r) A))/d logp: -r A where the unclipped term is the minimum or r is inside the clip range.
-                    const bool inside = ratio >= 1 - cfg_.clip_range && ratio <= 1 + cfg_.clip_range;
-                    const double dlogp = (inside || ratio * adv[j] <= clipped * adv[j]) ? -ratio * adv[j] / double(mb) : 0.0;
-                    for (std::size_t k = 0; k < ActDim; ++k) {
-                        const double sigma = std::exp(double(log_std[k]));
-                        const double z = (double(a[k]) - double(mean(j, k))) / sigma;
-                        dmean(j, k) = float(dlogp * z / sigma);
-                        dlog_std[k] += dlogp * (z * z - 1);
-                    }
-                    const double err = double(value[j]) - double(buffer_.returns[i]);
-                    vl += err * err / double(mb);
-                    dvalue[j] = float(cfg_.vf_coef * 2 * err / double(mb));
-                    kl_sum += ((ratio - 1) - (logp - double(buffer_.log_probs[i]))) / double(mb);  // SB3's approx_kl
-                    clip_sum += (std::abs(ratio - 1) > cfg_.clip_range ? 1.0 : 0.0) / double(mb);
-                }
+                const PpoMinibatch batch{mb, actions.data(), old_logp.data(), adv.data(), returns.data()};
+                std::array<double, ActDim> dlog_std{};
+                const PpoLossTerms terms = ppo_loss<ActDim>(batch, mean.data(), net_.log_std.data(), value.data(),
+                                                            {cfg_.clip_range, cfg_.vf_coef, cfg_.ent_coef}, dmean.data(),
+                                                            dvalue.data(), dlog_std.data());
+                const double pg = terms.policy_loss, vl = terms.value_loss;
+                kl_sum += terms.approx_kl;
+                clip_sum += terms.clip_fraction;
                 opt_.zero_grad();
                 net_.pi.backward(x, mean, dmean, dx, pi_cache, ctx);
                 net_.vf.backward(x, value, dvalue, dx, vf_cache, ctx);
-                for (std::size_t k = 0; k < ActDim; ++k)
-                    net_.log_std.grad[k] += float(dlog_std[k] - cfg_.ent_coef);  // entropy = sum(log_std) + const
+                for (std::size_t k = 0; k < ActDim; ++k) net_.log_std.grad[k] += float(dlog_std[k]);
                 norm_sum += optim::clip_grad_norm(params_, cfg_.max_grad_norm, pool_);
                 opt_.step();
                 pg_sum += pg;
