@@ -9,10 +9,16 @@
 //   eval_depth --kitti /data/kitti_raw --split eigen --json table2.json --md table2.md
 //   eval_depth --stereo runs/sim_stereo --split test --num-disparities 32
 //
-// The "stereo matching on the real pair" row needs no network. Rows for trained view-synthesis
-// checkpoints (--checkpoint) wait for the nets of the view-synthesis issue: a predictor is any
-// function from the left RGB image to a predicted right image in [0, 1] (see `Predictor` below).
+// The "stereo matching on the real pair" row needs no network. --checkpoint adds a row for a trained
+// net (--net swin_unet | swin_ed | cnn_unet | cnn_ed, paper presets at the thesis's Eigen size:
+// 96x320 padded by 32 zeros each side to 96x384, direction 0); any function from the left RGB image to
+// a predicted right image in [0, 1] can be a row (see `Predictor`).
 #include "parallax/io/atomic_file.hpp"
+#include "parallax/io/checkpoint.hpp"
+#include "parallax/nets/cnn_encoder_decoder.hpp"
+#include "parallax/nets/cnn_unet.hpp"
+#include "parallax/nets/swin_encoder_decoder.hpp"
+#include "parallax/nets/swin_unet.hpp"
 #include "parallax/vision/depth_eval.hpp"
 #include "parallax/vision/depth_metrics.hpp"
 #include "parallax/vision/kitti_raw.hpp"
@@ -42,6 +48,32 @@ struct Sample {
 // A view-synthesis model: left RGB8 in, predicted right view (H, W, 3) in [0, 1] out.
 using Predictor = std::function<Image<float>(const Image<std::uint8_t>& left)>;
 
+// A trained net as a predictor: resize the input to the net's width less the padding, pad with zeros
+// (the thesis's transforms.Pad), predict the right view, crop the padding off.
+template <class Net>
+Predictor net_predictor(const std::string& checkpoint, std::size_t pad, ThreadPool& pool)
+{
+    constexpr std::size_t h = Net::in_shape::dim(0);
+    const std::size_t inner = Net::in_shape::dim(1) - 2 * pad;
+    auto net = std::make_shared<Net>();
+    io::load_checkpoint(checkpoint, *net);
+    auto cache = std::make_shared<typename Net::Cache>();
+    return [net, cache, pad, inner, &pool](const Image<std::uint8_t>& left) {
+        const Image<std::uint8_t> small = resize_u8(left.view(), inner, h);
+        Tensor<typename Net::in_shape> x(1), y(1);
+        for (std::size_t r = 0; r < h; ++r)
+            for (std::size_t c = 0; c < inner; ++c)
+                for (std::size_t k = 0; k < 3; ++k) x(0, r, c + pad, k) = float(small(r, c, k)) / 255.f;
+        Context ctx{Mode::eval, &pool};
+        net->forward(x, 0.f, y, *cache, ctx);
+        Image<float> out(inner, h, 3);
+        for (std::size_t r = 0; r < h; ++r)
+            for (std::size_t c = 0; c < inner; ++c)
+                for (std::size_t k = 0; k < 3; ++k) out(r, c, k) = y(0, r, c + pad, k);
+        return out;
+    };
+}
+
 struct Row {
     std::string method;
     DepthErrorMean mean;
@@ -63,12 +95,7 @@ int main(int argc, char** argv)
     if (!args.count("kitti") && !args.count("stereo")) {
         std::fprintf(stderr, "usage: eval_depth (--kitti ROOT [--split eigen|FILE] | --stereo ROOT [--split test]) [--limit N]\n"
                              "       [--num-disparities 64] [--match-width W --match-height H] [--merge as_is|reprojected]\n"
-                             "       [--crop eigen|garg|none] [--checkpoint FILE] [--json OUT] [--md OUT] [--threads N]\n");
-        return 2;
-    }
-    if (args.count("checkpoint")) {
-        std::fprintf(stderr, "eval_depth: --checkpoint needs the view-synthesis nets, which are not in parallax yet; "
-                             "only the real-pair row can be computed.\n");
+                             "       [--crop eigen|garg|none] [--checkpoint FILE [--net swin_unet|swin_ed|cnn_unet|cnn_ed]] [--json OUT] [--md OUT] [--threads N]\n");
         return 2;
     }
     try {
@@ -112,6 +139,20 @@ int main(int argc, char** argv)
         // Predictors by row name; the real right view is the reference row of Table II.
         std::vector<std::pair<Row, Predictor>> rows;
         rows.push_back({{"Stereo matching on the real pair", {}}, nullptr});
+        if (args.count("checkpoint")) {
+            using Kitti = Shape<96, 384, 3>;
+            const std::string net = args.count("net") ? args["net"] : "swin_unet";
+            Predictor p = net == "swin_unet" ? net_predictor<SwinUNetPaper<Kitti>>(args["checkpoint"], 32, pool)
+                        : net == "swin_ed"   ? net_predictor<SwinEncoderDecoderPaper<Kitti>>(args["checkpoint"], 32, pool)
+                        : net == "cnn_unet"  ? net_predictor<CnnUNetPaper<Kitti>>(args["checkpoint"], 32, pool)
+                        : net == "cnn_ed"    ? net_predictor<CnnEncoderDecoderPaper<Kitti>>(args["checkpoint"], 32, pool)
+                                             : Predictor{};
+            if (!p) {
+                std::fprintf(stderr, "eval_depth: --net must be swin_unet, swin_ed, cnn_unet or cnn_ed\n");
+                return 2;
+            }
+            rows.push_back({{net + " (" + args["checkpoint"] + ")", {}}, p});
+        }
         for (std::size_t i = 0; i < count; ++i) {
             const Sample s = load(i);
             for (auto& [row, predict] : rows) {
