@@ -1,9 +1,12 @@
-// bench/gemm: parallax::gemm against plain Eigen and OpenBLAS sgemm, in GFLOP/s, 1 and 2 threads.
+// bench/gemm: parallax::gemm against Eigen's GEBP and OpenBLAS sgemm, in GFLOP/s, 1 and 2 threads.
 //
-// Square sizes 256/512/1024 and the Linear shapes of the Swin stages at 64x64, batch 8 (tokens x in
-// x out: qkv, proj, MLP up and down). OpenBLAS picks its kernels from the environment at load time,
-// so bench/gemm/run.sh runs this twice: as the environment here sets it (OPENBLAS_CORETYPE=Haswell,
-// AVX2 kernels) and with OPENBLAS_CORETYPE/OPENBLAS_L2_SIZE unset (its AVX-512 kernels, the bar).
+// Square sizes, the Linear shapes of the Swin stages at 64x64 batch 8 (y = x W^T) and the im2col
+// GEMMs of the CNN U-Net's 3x3 convs at 64x64 batch 8: forward y = col W^T, backward dW = dY^T col
+// and dcol = dY W. "eigen" is parallax's previous path (Eigen GEBP, panels across the same pool).
+// OpenBLAS picks its kernels at load time, so bench/gemm/run.sh runs this twice: as the environment
+// sets it (OPENBLAS_CORETYPE=Haswell, AVX2) and with its CPU detection free (AVX-512, the bar).
+// One-thread rows use the thread's CPU clock, which other jobs on a shared machine do not inflate;
+// two-thread rows can only use the wall clock. Usage: gemm_bench [runs] [name filter]
 #include "bench.hpp"
 
 #include "parallax/core/gemm.hpp"
@@ -14,70 +17,145 @@
 extern "C" char* openblas_get_corename(void);
 #endif
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <vector>
+
+namespace {
+
+using parallax::Trans;
 
 struct Case {
     const char* name;
+    Trans ta, tb;
     std::size_t m, n, k;
 };
 
-int main()
+double thread_cpu_seconds()
 {
-    bench::print_machine("gemm: C(MxN) = A(MxK) * B(KxN)^T, float32, row-major (Linear: y = x W^T)");
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// Median seconds per call of f: repeated until one sample lasts ~min_seconds / runs, so short
+// products are timed over many calls. One thread: the calling thread's CPU clock; else wall time.
+template <class F>
+double median_per_call(bool cpu_clock, int runs, double min_seconds, F&& f)
+{
+    if (!cpu_clock) return bench::median_seconds_per_call(runs, min_seconds, f);
+    f();
+    int reps = 1;
+    for (;;) {
+        const double a = thread_cpu_seconds();
+        for (int i = 0; i < reps; ++i) f();
+        if (thread_cpu_seconds() - a >= min_seconds / runs || reps > (1 << 20)) break;
+        reps *= 2;
+    }
+    std::vector<double> t;
+    for (int r = 0; r < runs; ++r) {
+        const double a = thread_cpu_seconds();
+        for (int i = 0; i < reps; ++i) f();
+        t.push_back((thread_cpu_seconds() - a) / reps);
+    }
+    std::sort(t.begin(), t.end());
+    return t[t.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+    const int runs = argc > 1 ? std::max(1, std::atoi(argv[1])) : 7;
+    const char* filter = argc > 2 ? argv[2] : "";
+    bench::print_machine("gemm: C(MxN) = op(A) op(B), float32, row-major; N = no transpose, T = transposed");
+    std::printf("# parallax fast path: %s; 1-thread rows on the thread CPU clock, 2-thread rows on the wall clock; median of %d\n",
+                parallax::gemm_has_fast_path<float> ? "packed xsimd kernel" : "none (Eigen GEBP)", runs);
 #if PARALLAX_HAVE_OPENBLAS
     std::printf("# OpenBLAS core: %s (OPENBLAS_CORETYPE=%s)\n", openblas_get_corename(),
                 std::getenv("OPENBLAS_CORETYPE") ? std::getenv("OPENBLAS_CORETYPE") : "unset");
 #else
     std::printf("# OpenBLAS: not found at build time (install libopenblas-dev)\n");
 #endif
+    constexpr Trans N = Trans::no, T = Trans::yes;
     const Case cases[] = {
-        {"square 256", 256, 256, 256},           {"square 512", 512, 512, 512},
-        {"square 1024", 1024, 1024, 1024},       {"swin s0 qkv 8192x96->288", 8192, 288, 96},
-        {"swin s0 mlp1 8192x96->384", 8192, 384, 96}, {"swin s0 mlp2 8192x384->96", 8192, 96, 384},
-        {"swin s1 mlp1 2048x192->768", 2048, 768, 192}, {"swin s2 mlp1 512x384->1536", 512, 1536, 384},
-        {"swin s3 mlp1 128x768->3072", 128, 3072, 768}, {"swin s3 mlp2 128x3072->768", 128, 768, 3072},
+        {"square 256", N, T, 256, 256, 256},
+        {"square 512", N, T, 512, 512, 512},
+        {"square 1024", N, T, 1024, 1024, 1024},
+        {"square 1024 NN", N, N, 1024, 1024, 1024},
+        {"swin s0 qkv 8192x96->288", N, T, 8192, 288, 96},
+        {"swin s0 mlp1 8192x96->384", N, T, 8192, 384, 96},
+        {"swin s0 mlp2 8192x384->96", N, T, 8192, 96, 384},
+        {"swin s1 mlp1 2048x192->768", N, T, 2048, 768, 192},
+        {"swin s2 mlp1 512x384->1536", N, T, 512, 1536, 384},
+        {"swin s3 mlp1 128x768->3072", N, T, 128, 3072, 768},
+        {"swin s3 mlp2 128x3072->768", N, T, 128, 768, 3072},
+        // im2col GEMMs, M = 8 images x pixels, K = 3 x 3 x In.
+        {"conv1 fwd 32768x27->56", N, T, 32768, 56, 27},
+        {"conv2 fwd 8192x504->112", N, T, 8192, 112, 504},
+        {"conv3 fwd 2048x1008->224", N, T, 2048, 224, 1008},
+        {"conv4 fwd 512x2016->448", N, T, 512, 448, 2016},
+        {"conv1 dW 56x27 K=32768", T, N, 56, 27, 32768},
+        {"conv2 dW 112x504 K=8192", T, N, 112, 504, 8192},
+        {"conv3 dW 224x1008 K=2048", T, N, 224, 1008, 2048},
+        {"conv4 dW 448x2016 K=512", T, N, 448, 2016, 512},
+        {"conv1 dcol 32768x56->27", N, N, 32768, 27, 56},
+        {"conv2 dcol 8192x112->504", N, N, 8192, 504, 112},
+        {"conv3 dcol 2048x224->1008", N, N, 2048, 1008, 224},
+        {"conv4 dcol 512x448->2016", N, N, 512, 2016, 448},
     };
-    std::printf("%-30s %3s %10s %10s %10s %8s %8s\n", "case", "thr", "parallax", "eigen", "openblas", "px/eig", "px/blas");
+    std::printf("%-28s %2s %3s %9s %9s %9s %7s %7s\n", "case", "op", "thr", "parallax", "eigen", "openblas", "px/eig", "px/blas");
     parallax::Rng rng(1);
     for (const auto& c : cases) {
+        if (!std::strstr(c.name, filter)) continue;
+        const std::size_t lda = c.ta == N ? c.k : c.m, ldb = c.tb == N ? c.n : c.k;
         std::vector<float> a(c.m * c.k), b(c.n * c.k), y(c.m * c.n), ref(c.m * c.n);
         for (auto& v : a) v = rng.uniform(-1, 1);
         for (auto& v : b) v = rng.uniform(-1, 1);
-        // Check the fast path against the reference on a corner before timing it.
-        const std::size_t cm = std::min<std::size_t>(c.m, 64);
-        parallax::gemm_reference(parallax::Trans::no, parallax::Trans::yes, cm, c.n, c.k, 1.f, a.data(), c.k, b.data(), c.k, 0.f, ref.data(), c.n);
-        parallax::gemm(parallax::Trans::no, parallax::Trans::yes, cm, c.n, c.k, 1.f, a.data(), c.k, b.data(), c.k, 0.f, y.data(), c.n);
-        double err = 0;
-        for (std::size_t i = 0; i < cm * c.n; ++i) err = std::max(err, double(std::abs(y[i] - ref[i])));
-        if (err > 1e-3 * std::sqrt(double(c.k))) {
-            std::printf("%s: fast path disagrees with the reference (max error %g)\n", c.name, err);
-            return 1;
+        auto run_px = [&](parallax::ThreadPool* pool) {
+            parallax::gemm(c.ta, c.tb, c.m, c.n, c.k, 1.f, a.data(), lda, b.data(), ldb, 0.f, y.data(), c.n, pool);
+        };
+        // Check the whole product, on the pool, against the reference on its first and last rows.
+        {
+            parallax::ThreadPool pool(2);
+            run_px(&pool);
+            double err = 0;
+            const std::size_t rows = std::min<std::size_t>(c.m, 8);
+            for (std::size_t r0 : {std::size_t{0}, c.m - rows}) {
+                const float* a0 = c.ta == N ? a.data() + r0 * lda : a.data() + r0;
+                parallax::gemm_reference(c.ta, c.tb, rows, c.n, c.k, 1.f, a0, lda, b.data(), ldb, 0.f, ref.data(), c.n);
+                for (std::size_t i = 0; i < rows * c.n; ++i) err = std::max(err, double(std::abs(y[r0 * c.n + i] - ref[i])));
+            }
+            if (!(err <= 1e-4 * std::sqrt(double(c.k)))) {
+                std::printf("%s: fast path disagrees with the reference (max error %g)\n", c.name, err);
+                return 1;
+            }
         }
         const double flop = 2.0 * double(c.m) * double(c.n) * double(c.k);
+        const char op[3] = {c.ta == N ? 'N' : 'T', c.tb == N ? 'N' : 'T', 0};
         for (std::size_t threads : {1u, 2u}) {
             parallax::ThreadPool pool(threads);
-            const double t_px = bench::median_seconds_per_call(7, 0.3, [&] {
-                parallax::gemm(parallax::Trans::no, parallax::Trans::yes, c.m, c.n, c.k, 1.f, a.data(), c.k, b.data(), c.k, 0.f, y.data(), c.n, &pool);
+            const bool cpu = threads == 1;
+            const double t_px = median_per_call(cpu, runs, 0.3, [&] { run_px(&pool); });
+            const double t_eigen = median_per_call(cpu, runs, 0.3, [&] {
+                parallax::detail::gemm_eigen(c.ta, c.tb, c.m, c.n, c.k, 1.f, a.data(), lda, b.data(), ldb, 0.f, y.data(), c.n, &pool);
             });
-            double t_eigen = NAN;
-            if (threads == 1) {  // plain Eigen, single-threaded (EIGEN_DONT_PARALLELIZE)
-                using M = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-                Eigen::Map<const M> A(a.data(), c.m, c.k), B(b.data(), c.n, c.k);
-                Eigen::Map<M> Y(y.data(), c.m, c.n);
-                t_eigen = bench::median_seconds_per_call(7, 0.3, [&] { Y.noalias() = A * B.transpose(); });
-            }
             double t_blas = NAN;
 #if PARALLAX_HAVE_OPENBLAS
             openblas_set_num_threads(int(threads));
-            t_blas = bench::median_seconds_per_call(7, 0.3, [&] {
-                cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, int(c.m), int(c.n), int(c.k), 1.f, a.data(), int(c.k),
-                            b.data(), int(c.k), 0.f, y.data(), int(c.n));
+            t_blas = median_per_call(cpu, runs, 0.3, [&] {
+                cblas_sgemm(CblasRowMajor, c.ta == N ? CblasNoTrans : CblasTrans, c.tb == N ? CblasNoTrans : CblasTrans, int(c.m),
+                            int(c.n), int(c.k), 1.f, a.data(), int(lda), b.data(), int(ldb), 0.f, y.data(), int(c.n));
             });
+            openblas_set_num_threads(1);  // its idle workers spin for a while and would take the next rows' cores
 #endif
             const double g_px = flop / t_px * 1e-9, g_e = flop / t_eigen * 1e-9, g_b = flop / t_blas * 1e-9;
-            std::printf("%-30s %3zu %10.1f %10.1f %10.1f %8.2f %8.2f\n", c.name, threads, g_px, g_e, g_b, g_px / g_e, g_px / g_b);
+            std::printf("%-28s %2s %3zu %9.1f %9.1f %9.1f %7.2f %7.2f\n", c.name, op, threads, g_px, g_e, g_b, g_px / g_e, g_px / g_b);
+            std::fflush(stdout);
         }
     }
     return 0;

@@ -1,17 +1,39 @@
 // parallax/core/gemm.hpp: C = alpha * op(A) * op(B) + beta * C on row-major float/double matrices.
 //
-// The fast path maps our storage with Eigen::Map and runs Eigen's blocked GEBP kernel, which uses
-// AVX-512 (or AVX2, NEON, SSE) when the compiler targets it; large products are cut into column or
-// row panels across the thread pool. `gemm_reference` is the naive triple loop the tests and the
-// bench check it against. A is (M, K) with leading dimension lda, or (K, M) when trans_a.
+// The fast path is a packed, cache-blocked GEMM in the BLIS/GotoBLAS shape: op(B) is packed into
+// k-major panels NR columns wide (a KC x NB block kept in L2), an xsimd micro-kernel holds an MR x NR
+// tile of C in registers (6x64 floats on AVX-512, 6x16 on AVX2, 6x16 on NEON64, 6x8 on SSE2) and
+// broadcasts op(A) from its rows (or from an MR x KC packed copy when A is transposed). C is cut into
+// M or N stripes across the pool; K never is, so the bits depend on K only, not on the thread count.
+// With no xsimd register for T (or PARALLAX_NO_SIMD), Eigen's GEBP runs. `gemm_reference` is the
+// naive triple loop the tests and bench check against. A is (M, K) with leading dimension lda, or (K, M) when trans_a.
 //   parallax::gemm(parallax::Trans::no, parallax::Trans::yes, M, N, K, 1.f, x, K, w, K, 0.f, y, N, &pool);
 #pragma once
 
+#include "parallax/config.hpp"
 #include "parallax/core/thread_pool.hpp"
 
 #include <Eigen/Core>
+#if !defined(PARALLAX_NO_SIMD)
+// GCC 12.2 reports its own AVX-512 intrinsics' `__Y = __Y` idiom as uninitialised (GCC PR 105593)
+// once xsimd inlines them; the pragmas silence that false positive for xsimd and the kernel only.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <xsimd/xsimd.hpp>
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+#endif
 
+#include <algorithm>
 #include <cstddef>
+#include <cstring>
+#include <new>
+#include <type_traits>
+#include <utility>
 
 namespace parallax {
 
@@ -35,6 +57,11 @@ void gemm_reference(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_
 }
 
 namespace detail {
+
+// Below this many multiply-adds the fan-out to the pool costs more than it saves.
+inline constexpr double gemm_parallel_macs = 1.0e6;
+
+// ---- Fallback: Eigen's GEBP on mapped storage, cut into row or column panels across the pool.
 template <class T>
 using RowMat = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 template <class T>
@@ -63,34 +90,404 @@ void gemm_panel(Trans ta, Trans tb, std::size_t r0, std::size_t r1, std::size_t 
     if (ta == Trans::no) product(Eigen::Map<const RowMat<T>, Eigen::Unaligned, Stride>(A + r0 * lda, m, k, Stride(Eigen::Index(lda))));
     else product(Eigen::Map<const ColMat<T>, Eigen::Unaligned, Stride>(A + r0, m, k, Stride(Eigen::Index(lda))));
 }
+
+// The whole product through Eigen (K > 0). Kept callable on every target: the bench times it as the baseline.
+template <class T>
+void gemm_eigen(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* A, std::size_t lda,
+                const T* B, std::size_t ldb, T beta, T* C, std::size_t ldc, ThreadPool* pool)
+{
+    const std::size_t threads = pool ? pool->size() : 1;
+    if (threads == 1 || double(M) * double(N) * double(K) < gemm_parallel_macs) {
+        gemm_panel(ta, tb, 0, M, 0, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+        return;
+    }
+    // Split the longer side of C; panels of the shorter side keep Eigen's packed B (or A) reused.
+    if (M >= N)
+        pool->parallel_for(M, [&](std::size_t r0, std::size_t r1) { gemm_panel(ta, tb, r0, r1, 0, N, K, alpha, A, lda, B, ldb, beta, C, ldc); });
+    else
+        pool->parallel_for(N, [&](std::size_t c0, std::size_t c1) { gemm_panel(ta, tb, 0, M, c0, c1, K, alpha, A, lda, B, ldb, beta, C, ldc); });
+}
+
+// ---- Fast path: packed, blocked, xsimd micro-kernel.
+#if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+namespace gemm_fast {
+
+template <class T>
+inline constexpr bool available = xsimd::has_simd_register<T, xsimd::default_arch>::value;
+
+template <class T>
+using batch = xsimd::batch<T, xsimd::default_arch>;
+
+// Tile and block sizes for T on the target, fixed at compile time.
+template <class T>
+struct Blocking {
+    using arch = xsimd::default_arch;
+    static constexpr std::size_t lanes = batch<T>::size;
+    // AVX-512 and AArch64 have 32 vector registers, the others 16: 6 x nv accumulators, nv B
+    // registers and one broadcast must fit (24 + 4 + 1, or 12 + 2 + 1 and a temporary without FMA).
+    static constexpr bool wide_file = std::is_base_of_v<xsimd::avx512f, arch> || std::is_base_of_v<xsimd::neon64, arch>;
+    static constexpr std::size_t mr = 6;
+    static constexpr std::size_t nv = wide_file ? 4 : 2;
+    static constexpr std::size_t nr = nv * lanes;
+    // K block: an MR x KC sliver of A (6 KiB of floats) stays in L1 while the kernel sweeps the B block.
+    static constexpr std::size_t kc = 1024 / sizeof(T);
+    // B block (KC x NB, packed) in L2: 512 KiB, half of a Zen 4/5 or Sapphire Rapids core's L2.
+    static constexpr std::size_t b_block_bytes = std::size_t{512} << 10;
+    static constexpr std::size_t alignment = std::max<std::size_t>(64, batch<T>::arch_type::alignment());
+};
+
+// One per thread: pack buffers grown to the largest block they have held, then reused (no
+// allocation in steady state).
+template <class T>
+struct Scratch {
+    T* data = nullptr;
+    std::size_t capacity = 0;
+    Scratch() = default;
+    Scratch(const Scratch&) = delete;
+    Scratch& operator=(const Scratch&) = delete;
+    ~Scratch() { release(); }
+    T* reserve(std::size_t n)
+    {
+        if (n > capacity) {
+            release();
+            data = static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{Blocking<T>::alignment}));
+            capacity = n;
+        }
+        return data;
+    }
+    void release() noexcept
+    {
+        if (data) ::operator delete(data, std::align_val_t{Blocking<T>::alignment});
+        data = nullptr;
+        capacity = 0;
+    }
+};
+template <class T>
+Scratch<T>& scratch_b()
+{
+    thread_local Scratch<T> s;
+    return s;
+}
+template <class T>
+Scratch<T>& scratch_a()
+{
+    thread_local Scratch<T> s;
+    return s;
+}
+
+// x * y + z in one rounding. xsimd 8.1 has no AVX-512 fma (its generic fallback is x * y + z, which
+// Clang does not contract), so that one arch gets the intrinsic; FMA3, NEON and AArch64 go through xsimd.
+template <class T>
+PARALLAX_INLINE batch<T> fma(const batch<T>& x, const batch<T>& y, const batch<T>& z)
+{
+#if XSIMD_WITH_AVX512F
+    if constexpr (std::is_base_of_v<xsimd::avx512f, xsimd::default_arch>) {
+        if constexpr (std::is_same_v<T, float>) return _mm512_fmadd_ps(x, y, z);
+        else return _mm512_fmadd_pd(x, y, z);
+    }
+#endif
+    return xsimd::fma(x, y, z);
+}
+
+template <std::size_t N, class F>
+PARALLAX_INLINE void unroll(F&& f)
+{
+    [&]<std::size_t... I>(std::index_sequence<I...>) { (f(std::integral_constant<std::size_t, I>{}), ...); }(std::make_index_sequence<N>{});
+}
+
+// dst[j * ldd + i] = src[i * lds + j] for an L x L block, L = the register's lane count: log2(L)
+// rounds of lane interleaves, which GCC and Clang lower to the target's permutes (vpermt2ps,
+// zip1/zip2, unpcklps). xsimd 8.1 has no portable cross-lane shuffle (its AVX zip_lo stays within
+// 128-bit halves), hence the vector extension; compilers without it take the scalar loop.
+#if defined(__clang__) || (defined(__GNUC__) && __GNUC__ >= 12)  // __builtin_shufflevector
+inline constexpr bool has_block_transpose = true;
+template <class T, std::size_t L>
+struct VectorExt {
+    typedef T type __attribute__((vector_size(L * sizeof(T))));
+};
+template <class V, std::size_t L, std::size_t... I>
+PARALLAX_INLINE V zip_lo(V a, V b, std::index_sequence<I...>)
+{
+    return __builtin_shufflevector(a, b, (I % 2 ? L + I / 2 : I / 2)...);
+}
+template <class V, std::size_t L, std::size_t... I>
+PARALLAX_INLINE V zip_hi(V a, V b, std::index_sequence<I...>)
+{
+    return __builtin_shufflevector(a, b, (I % 2 ? L + L / 2 + I / 2 : L / 2 + I / 2)...);
+}
+template <class T>
+PARALLAX_INLINE void transpose_block(const T* src, std::size_t lds, T* dst, std::size_t ldd)
+{
+    constexpr std::size_t L = batch<T>::size;
+    using V = typename VectorExt<T, L>::type;
+    V r[L], t[L];
+#pragma GCC unroll 16
+    for (std::size_t i = 0; i < L; ++i) std::memcpy(&r[i], src + i * lds, sizeof(V));
+    // Each round moves one bit of the lane index into the row index and back (a perfect shuffle).
+#pragma GCC unroll 4
+    for (std::size_t s = 1; s < L; s *= 2) {
+#pragma GCC unroll 16
+        for (std::size_t i = 0; i < L / 2; ++i) {
+            t[2 * i] = zip_lo<V, L>(r[i], r[i + L / 2], std::make_index_sequence<L>{});
+            t[2 * i + 1] = zip_hi<V, L>(r[i], r[i + L / 2], std::make_index_sequence<L>{});
+        }
+#pragma GCC unroll 16
+        for (std::size_t i = 0; i < L; ++i) r[i] = t[i];
+    }
+#pragma GCC unroll 16
+    for (std::size_t i = 0; i < L; ++i) std::memcpy(dst + i * ldd, &r[i], sizeof(V));
+}
+#else
+inline constexpr bool has_block_transpose = false;
+template <class T>
+void transpose_block(const T*, std::size_t, T*, std::size_t) {}
+#endif
+
+// op(B)[k0 : k0 + kc, j0 : j0 + nb] into panels of NR columns, k-major (panel[k * width + c]);
+// the last panel is `width` = cols rounded up to whole registers, zero-padded.
+template <class T>
+void pack_b(Trans tb, const T* B, std::size_t ldb, std::size_t j0, std::size_t nb, std::size_t k0, std::size_t kc, T* dst)
+{
+    constexpr std::size_t nr = Blocking<T>::nr, lanes = Blocking<T>::lanes;
+    for (std::size_t q = 0; q < nb; q += nr) {
+        const std::size_t cols = std::min(nr, nb - q), width = (cols + lanes - 1) / lanes * lanes;
+        if (tb == Trans::no) {
+            const T* src = B + k0 * ldb + j0 + q;
+            for (std::size_t k = 0; k < kc; ++k, src += ldb) {
+                T* d = dst + k * width;
+                if (cols == nr) unroll<Blocking<T>::nv>([&](auto v) { batch<T>::load_unaligned(src + v * lanes).store_aligned(d + v * lanes); });
+                else {
+                    std::copy_n(src, cols, d);
+                    std::fill(d + cols, d + width, T(0));
+                }
+            }
+        } else {
+            // op(B)[k, j] = B[j * ldb + k]: each column of the panel is a contiguous row of B.
+            // Whole lanes x lanes blocks go through registers; the ragged rest, four columns at a
+            // time, so each written line takes four values per visit.
+            const T* src = B + (j0 + q) * ldb + k0;
+            std::size_t c = 0, k_blocked = 0;
+            if constexpr (has_block_transpose) {
+                k_blocked = kc / lanes * lanes;
+                for (; c + lanes <= cols; c += lanes)
+                    for (std::size_t k = 0; k < k_blocked; k += lanes) transpose_block(src + c * ldb + k, ldb, dst + k * width + c, width);
+                for (std::size_t c2 = 0; c2 < c; ++c2)
+                    for (std::size_t k = k_blocked; k < kc; ++k) dst[k * width + c2] = src[c2 * ldb + k];
+            }
+            for (; c + 4 <= cols; c += 4) {
+                const T *s0 = src + c * ldb, *s1 = s0 + ldb, *s2 = s1 + ldb, *s3 = s2 + ldb;
+                T* d = dst + c;
+                for (std::size_t k = 0; k < kc; ++k, d += width) {
+                    d[0] = s0[k];
+                    d[1] = s1[k];
+                    d[2] = s2[k];
+                    d[3] = s3[k];
+                }
+            }
+            for (; c < cols; ++c) {
+                const T* s = src + c * ldb;
+                for (std::size_t k = 0; k < kc; ++k) dst[k * width + c] = s[k];
+            }
+            if (cols < width)
+                for (std::size_t k = 0; k < kc; ++k) std::fill(dst + k * width + cols, dst + (k + 1) * width, T(0));
+        }
+        dst += kc * width;
+    }
+}
+
+// op(A)[i0 : i0 + rows, k0 : k0 + kc] with op(A)[i, k] = A[k * lda + i] into an MR x kc sliver,
+// k-major (dst[k * MR + r]); rows past `rows` are zero.
+template <class T>
+void pack_a_transposed(const T* A, std::size_t lda, std::size_t i0, std::size_t rows, std::size_t k0, std::size_t kc, T* dst)
+{
+    constexpr std::size_t mr = Blocking<T>::mr;
+    const T* src = A + k0 * lda + i0;
+    if (rows == mr)
+        for (std::size_t k = 0; k < kc; ++k, src += lda, dst += mr) unroll<mr>([&](auto r) { dst[r] = src[r]; });
+    else
+        for (std::size_t k = 0; k < kc; ++k, src += lda, dst += mr)
+            for (std::size_t r = 0; r < mr; ++r) dst[r] = r < rows ? src[r] : T(0);
+}
+
+// Where the micro-kernel reads op(A)[r, k]: MR row pointers with unit k stride (A as stored), or a
+// packed sliver (stride MR in k).
+template <class T, bool Packed>
+struct ASliver {
+    const T* row[Blocking<T>::mr];
+    PARALLAX_INLINE T at(std::size_t r, std::size_t k) const
+    {
+        if constexpr (Packed) return row[0][k * Blocking<T>::mr + r];
+        else return row[r][k];
+    }
+};
+
+// C[0 : rows, 0 : cols] (row stride ldc) = alpha * sliver(A) * panel(B) + beta * C, NV registers wide.
+// C is read only when beta != 0. Edge columns go through a register-sized buffer with the same vector
+// arithmetic, so an element's bits do not depend on where the tile edges fall.
+template <class T, std::size_t NV, bool Packed>
+PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Packed>& a, const T* PARALLAX_RESTRICT b, T* c,
+                                  std::size_t ldc, std::size_t rows, std::size_t cols, T alpha, T beta)
+{
+    using V = batch<T>;
+    constexpr std::size_t mr = Blocking<T>::mr, lanes = V::size, width = NV * lanes;
+#if defined(__GNUC__) || defined(__clang__)
+    for (std::size_t r = 0; r < rows; ++r)
+        for (std::size_t v = 0; v < NV; ++v) __builtin_prefetch(c + r * ldc + v * lanes, 1);
+#endif
+    // Plain constant-bound loops, fully unrolled: GCC and Clang then keep acc in registers (through
+    // lambdas they spill it to the stack).
+    V acc[mr][NV];
+#pragma GCC unroll 8
+    for (std::size_t r = 0; r < mr; ++r)
+#pragma GCC unroll 8
+        for (std::size_t v = 0; v < NV; ++v) acc[r][v] = V(T(0));
+    for (std::size_t k = 0; k < kc; ++k, b += width) {
+        V bv[NV];
+#pragma GCC unroll 8
+        for (std::size_t v = 0; v < NV; ++v) bv[v] = V::load_aligned(b + v * lanes);
+#pragma GCC unroll 8
+        for (std::size_t r = 0; r < mr; ++r) {
+            const V ar(a.at(r, k));
+#pragma GCC unroll 8
+            for (std::size_t v = 0; v < NV; ++v) acc[r][v] = fma<T>(ar, bv[v], acc[r][v]);
+        }
+    }
+    const V va(alpha), vb(beta);
+    auto finish = [&](V x, const T* old) {
+        if (alpha != T(1)) x = x * va;
+        if (beta == T(0)) return x;
+        const V o = V::load_unaligned(old);
+        return beta == T(1) ? x + o : fma<T>(vb, o, x);
+    };
+    const std::size_t full = cols / lanes, tail = cols % lanes;
+#pragma GCC unroll 8
+    for (std::size_t r = 0; r < mr; ++r) {
+        if (r >= rows) break;
+        T* cr = c + r * ldc;
+#pragma GCC unroll 8
+        for (std::size_t v = 0; v < NV; ++v) {
+            if (v < full) finish(acc[r][v], cr + v * lanes).store_unaligned(cr + v * lanes);
+            else if (v == full && tail) {
+                alignas(Blocking<T>::alignment) T buf[lanes] = {};
+                if (beta != T(0)) std::copy_n(cr + v * lanes, tail, buf);
+                finish(acc[r][v], buf).store_aligned(buf);
+                std::copy_n(buf, tail, cr + v * lanes);
+            }
+        }
+    }
+}
+
+// The narrowest kernel that covers `cols` columns: whole registers only, so an edge of 8 floats
+// costs one register row, not NR.
+template <class T, bool Packed>
+PARALLAX_INLINE void micro_kernel_edge(std::size_t kc, const ASliver<T, Packed>& a, const T* b, T* c, std::size_t ldc,
+                                       std::size_t rows, std::size_t cols, T alpha, T beta)
+{
+    constexpr std::size_t lanes = Blocking<T>::lanes;
+    const std::size_t nv = (cols + lanes - 1) / lanes;
+    unroll<Blocking<T>::nv>([&](auto v) {
+        if (v + 1 == nv) micro_kernel<T, decltype(v)::value + 1, Packed>(kc, a, b, c, ldc, rows, cols, alpha, beta);
+    });
+}
+
+// The stripe C[m0 : m1, n0 : n1] on the calling thread.
+template <class T>
+void gemm_stripe(Trans ta, Trans tb, std::size_t m0, std::size_t m1, std::size_t n0, std::size_t n1, std::size_t K, T alpha,
+                 const T* A, std::size_t lda, const T* B, std::size_t ldb, T beta, T* C, std::size_t ldc)
+{
+    using Bl = Blocking<T>;
+    constexpr std::size_t mr = Bl::mr, nr = Bl::nr;
+    // Equal K blocks (300 -> 150 + 150, not 256 + 44). They depend on K alone: same sums on any split.
+    const std::size_t k_blocks = (K + Bl::kc - 1) / Bl::kc, kc_max = (K + k_blocks - 1) / k_blocks;
+    const std::size_t nb_max = std::min((n1 - n0 + nr - 1) / nr * nr, std::max(nr, Bl::b_block_bytes / sizeof(T) / kc_max / nr * nr));
+    T* pb = scratch_b<T>().reserve(nb_max * kc_max);
+    T* pa = ta == Trans::yes ? scratch_a<T>().reserve(mr * kc_max) : nullptr;
+    for (std::size_t k0 = 0; k0 < K; k0 += kc_max) {
+        const std::size_t kc = std::min(kc_max, K - k0);
+        const T b_eff = k0 == 0 ? beta : T(1);  // later K blocks add to what the first one wrote
+        for (std::size_t j0 = n0; j0 < n1; j0 += nb_max) {
+            const std::size_t nb = std::min(nb_max, n1 - j0);
+            pack_b(tb, B, ldb, j0, nb, k0, kc, pb);
+            for (std::size_t i = m0; i < m1; i += mr) {
+                const std::size_t rows = std::min(mr, m1 - i);
+                auto sweep = [&](const auto& sliver) {
+                    const T* bp = pb;
+                    for (std::size_t q = 0; q < nb; q += nr) {
+                        const std::size_t cols = std::min(nr, nb - q);
+                        T* c = C + i * ldc + j0 + q;
+                        if (cols == nr) micro_kernel<T, Bl::nv>(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
+                        else micro_kernel_edge(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
+                        bp += kc * nr;
+                    }
+                };
+                if (ta == Trans::no) {
+                    ASliver<T, false> s;
+                    // Rows past the edge read row 0 again: valid memory, results never stored.
+                    for (std::size_t r = 0; r < mr; ++r) s.row[r] = A + (r < rows ? i + r : i) * lda + k0;
+                    sweep(s);
+                } else {
+                    pack_a_transposed(A, lda, i, rows, k0, kc, pa);
+                    ASliver<T, true> s;
+                    for (std::size_t r = 0; r < mr; ++r) s.row[r] = pa;
+                    sweep(s);
+                }
+            }
+        }
+    }
+}
+
+template <class T>
+void gemm(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* A, std::size_t lda,
+          const T* B, std::size_t ldb, T beta, T* C, std::size_t ldc, ThreadPool* pool)
+{
+    using Bl = Blocking<T>;
+    auto stripe = [&](std::size_t m0, std::size_t m1, std::size_t n0, std::size_t n1) {
+        gemm_stripe(ta, tb, m0, m1, n0, n1, K, alpha, A, lda, B, ldb, beta, C, ldc);
+    };
+    const std::size_t threads = pool ? pool->size() : 1;
+    if (threads == 1 || double(M) * double(N) * double(K) < gemm_parallel_macs) return stripe(0, M, 0, N);
+    // Stripes along the longer side of C, in whole micro-rows (M) or whole registers (N): each thread
+    // repacks the shorter side's operand, the smaller duplicate.
+    if (M >= N) {
+        const std::size_t units = (M + Bl::mr - 1) / Bl::mr;
+        pool->parallel_for(units, [&](std::size_t u0, std::size_t u1) { stripe(u0 * Bl::mr, std::min(M, u1 * Bl::mr), 0, N); });
+    } else {
+        const std::size_t units = (N + Bl::lanes - 1) / Bl::lanes;
+        pool->parallel_for(units, [&](std::size_t u0, std::size_t u1) { stripe(0, M, u0 * Bl::lanes, std::min(N, u1 * Bl::lanes)); });
+    }
+}
+
+}  // namespace gemm_fast
+#endif
+
 }  // namespace detail
+
+// True when gemm<T> runs the packed xsimd kernel on this target (false: Eigen's GEBP).
+template <class T>
+inline constexpr bool gemm_has_fast_path =
+#if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+    detail::gemm_fast::available<T>;
+#else
+    false;
+#endif
 
 template <class T>
 void gemm(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* A, std::size_t lda,
           const T* B, std::size_t ldb, T beta, T* C, std::size_t ldc, ThreadPool* pool = nullptr)
 {
     if (M == 0 || N == 0) return;
-    if (K == 0) {  // Eigen would leave C untouched; BLAS semantics scale it by beta
+    if (K == 0 || alpha == T(0)) {  // BLAS semantics: C = beta * C, and C is not read when beta == 0
         for (std::size_t i = 0; i < M; ++i)
             for (std::size_t j = 0; j < N; ++j) C[i * ldc + j] = beta == T(0) ? T(0) : beta * C[i * ldc + j];
         return;
     }
-    // Below ~2 MFLOP the fan-out costs more than it saves.
-    const std::size_t threads = pool ? pool->size() : 1;
-    if (threads == 1 || double(M) * double(N) * double(K) < 1.0e6) {
-        detail::gemm_panel(ta, tb, 0, M, 0, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+#if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+    if constexpr (detail::gemm_fast::available<T>) {
+        detail::gemm_fast::gemm(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc, pool);
         return;
     }
-    // Split the longer side of C; panels of the shorter side keep Eigen's packed B (or A) reused.
-    if (M >= N) {
-        pool->parallel_for(M, [&](std::size_t r0, std::size_t r1) {
-            detail::gemm_panel(ta, tb, r0, r1, 0, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
-        });
-    } else {
-        pool->parallel_for(N, [&](std::size_t c0, std::size_t c1) {
-            detail::gemm_panel(ta, tb, 0, M, c0, c1, K, alpha, A, lda, B, ldb, beta, C, ldc);
-        });
-    }
+#endif
+    detail::gemm_eigen(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc, pool);
 }
 
 }  // namespace parallax
