@@ -32,11 +32,12 @@ TEST_CASE("sgm: the vector path step equals the scalar reference")
 
 namespace {
 // Naive SGM aggregation: each of the 8 paths as its own recursion, summed (Hirschmueller eq. 13-14).
-std::vector<int> naive_aggregate(const std::vector<std::uint16_t>& cost, int w, int h, int nd, int p1, int p2)
+std::vector<int> naive_aggregate(const std::vector<std::uint16_t>& cost, int w, int h, int nd, int p1, int p2, int paths = 8)
 {
     std::vector<int> sum(cost.size(), 0);
     const int dirs[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, 1}, {1, -1}, {-1, -1}};
-    for (const auto& dir : dirs) {
+    for (int di = 0; di < paths; ++di) {
+        const auto& dir = dirs[di];
         const int dx = dir[0], dy = dir[1];
         std::vector<int> l(cost.size(), 0);
         auto at = [&](int y, int x, int d) { return (std::size_t(y) * std::size_t(w) + std::size_t(x)) * std::size_t(nd) + std::size_t(d); };
@@ -70,13 +71,16 @@ TEST_CASE("sgm: aggregation over 8 paths equals a naive recursion per path")
 {
     Rng rng(11);
     auto pair = make_synthetic_stereo(37, 23, 12.f, rng);
+    ThreadPool pool2(2), pool3(3);
+    // No pool and two threads run the two raster sweeps; three threads the line bands.
+    for (ThreadPool* pool : {static_cast<ThreadPool*>(nullptr), &pool2, &pool3})
     for (bool reference : {false, true}) {
         SgmOptions o;
         o.num_disparities = 16;
         o.reference_kernels = reference;
         StereoSgm sgm(o);
-        ThreadPool pool(3);
-        sgm.match(pair.left.view(), pair.right.view(), &pool);
+        sgm.match(pair.left.view(), pair.right.view(), pool);
+        sgm.match(pair.left.view(), pair.right.view(), pool);  // reused scratch gives the same sums
         const auto want = naive_aggregate(sgm.matching_costs(), 37, 23, 16, sgm.p1(), sgm.p2());
         const auto& got = sgm.aggregated_costs();
         REQUIRE(got.size() == want.size());
@@ -84,6 +88,18 @@ TEST_CASE("sgm: aggregation over 8 paths equals a naive recursion per path")
         for (std::size_t i = 0; i < got.size(); ++i) mismatches += int(got[i]) != want[i];
         CHECK(mismatches == 0);
     }
+    for (auto [paths, n] : {std::pair{SgmPaths::four, 4}, std::pair{SgmPaths::three_way, 3}})
+        for (ThreadPool* pool : {static_cast<ThreadPool*>(nullptr), &pool3}) {
+            SgmOptions o;
+            o.num_disparities = 16;
+            o.paths = paths;
+            StereoSgm sgm(o);
+            sgm.match(pair.left.view(), pair.right.view(), pool);
+            const auto want = naive_aggregate(sgm.matching_costs(), 37, 23, 16, sgm.p1(), sgm.p2(), n);
+            std::size_t mismatches = 0;
+            for (std::size_t i = 0; i < want.size(); ++i) mismatches += int(sgm.aggregated_costs()[i]) != want[i];
+            CHECK(mismatches == 0);
+        }
 }
 
 TEST_CASE("sgm: census cost is the Hamming distance of 9x7 census codes")
@@ -119,9 +135,10 @@ TEST_CASE("sgm: accuracy on a synthetic textured pair, identical with any thread
     o.num_disparities = 32;
     StereoSgm sgm(o);
     const auto d1 = sgm.match(pair.left.view(), pair.right.view());
-    ThreadPool pool(3);
+    ThreadPool pool(3), pool2(2);
     const auto d3 = sgm.match(pair.left.view(), pair.right.view(), &pool);
     CHECK(d1.pixels() == d3.pixels());
+    CHECK(sgm.match(pair.left.view(), pair.right.view(), &pool2).pixels() == d1.pixels());
     o.reference_kernels = true;
     StereoSgm ref(o);
     CHECK(ref.match(pair.left.view(), pair.right.view()).pixels() == d1.pixels());

@@ -319,9 +319,74 @@ private:
         else return detail::sgm_step_scalar<Accumulate>(lp, minp, c, lc, s, d_count, p1, p2);
     }
 
+    // Two raster sweeps (Hirschmueller's original schedule): the downward one carries left->right and
+    // the paths from the row above (dx = -1, 0, 1), the upward one right->left and the paths from the
+    // row below. Each pixel's costs are read once per sweep and its sum written once, instead of once
+    // per path; the two sweeps run on two threads into two sum volumes, added at the end. Rows are
+    // sequential, so this is for pools of one or two threads; wider pools use the line bands.
+    template <bool Simd>
+    void sweep(int dy, const std::vector<int>& dxs, std::uint16_t* sums, std::vector<std::uint16_t>& rows, std::vector<std::uint16_t>& mins)
+    {
+        const auto p1 = std::uint16_t(p1_), p2 = std::uint16_t(p2_);
+        const std::size_t dp = d_ + 2, nv = dxs.size();
+        // Kept between calls (only the d = -1 and d = D padding must be infinite, and nothing writes it).
+        if (rows.size() != 2 * nv * w_ * dp) rows.assign(2 * nv * w_ * dp, detail::sgm_inf);
+        if (mins.size() < 2 * nv * w_) mins.resize(2 * nv * w_);
+        std::vector<std::uint16_t> hb(2 * dp, detail::sgm_inf);
+        std::uint16_t* ha = hb.data() + 1;
+        std::uint16_t* hc = hb.data() + dp + 1;
+        for (std::size_t t = 0; t < h_; ++t) {
+            const std::size_t y = dy > 0 ? t : h_ - 1 - t;
+            const std::size_t cur = t & 1, prev = cur ^ 1;
+            std::uint16_t hmin = 0;
+            for (std::size_t i = 0; i < w_; ++i) {
+                const std::size_t x = dy > 0 ? i : w_ - 1 - i;  // left->right going down, right->left going up
+                const std::uint16_t* c = cost_at(y, x);
+                std::uint16_t* s = sums + (y * w_ + x) * d_;
+                if (i == 0) {
+                    hmin = detail::sgm_start<false>(c, ha, s, d_);
+                } else {
+                    hmin = step<Simd, false>(ha, hmin, c, hc, s, d_, p1, p2);
+                    std::swap(ha, hc);
+                }
+                for (std::size_t k = 0; k < nv; ++k) {
+                    const std::ptrdiff_t px = std::ptrdiff_t(x) - dxs[k];
+                    std::uint16_t* lc = rows.data() + ((cur * nv + k) * w_ + x) * dp + 1;
+                    std::uint16_t& mc = mins[(cur * nv + k) * w_ + x];
+                    if (t > 0 && px >= 0 && px < std::ptrdiff_t(w_)) {
+                        const std::size_t q = (prev * nv + k) * w_ + std::size_t(px);
+                        mc = step<Simd, true>(rows.data() + q * dp + 1, mins[q], c, lc, s, d_, p1, p2);
+                    } else {
+                        mc = detail::sgm_start<true>(c, lc, s, d_);
+                    }
+                }
+            }
+        }
+    }
+
     template <bool Simd>
     void aggregate(ThreadPool* pool)
     {
+        if (!pool || pool->size() <= 2) {
+            const std::vector<int> down = opt_.paths == SgmPaths::eight ? std::vector<int>{-1, 0, 1} : std::vector<int>{0};
+            const std::vector<int> up = opt_.paths == SgmPaths::eight ? std::vector<int>{-1, 0, 1}
+                                      : opt_.paths == SgmPaths::four ? std::vector<int>{0}
+                                                                     : std::vector<int>{};
+            sum2_.resize(sum_.size());
+            parallel_for(pool, 2, [&](std::size_t a, std::size_t b) {
+                for (std::size_t j = a; j < b; ++j) {
+                    if (j == 0) sweep<Simd>(1, down, sum_.data(), sweep_rows_[0], sweep_min_[0]);
+                    else sweep<Simd>(-1, up, sum2_.data(), sweep_rows_[1], sweep_min_[1]);
+                }
+            });
+            parallel_for(pool, h_, [&](std::size_t y0, std::size_t y1) {
+                std::uint16_t* a = sum_.data() + y0 * w_ * d_;
+                const std::uint16_t* b = sum2_.data() + y0 * w_ * d_;
+                const std::size_t n = (y1 - y0) * w_ * d_;
+                for (std::size_t i = 0; i < n; ++i) a[i] = detail::sat_add_u16(a[i], b[i]);
+            });
+            return;
+        }
         aggregate_rows<Simd>(pool);
         aggregate_band<Simd>(0, 1, pool);
         if (opt_.paths == SgmPaths::three_way) return;
@@ -394,8 +459,10 @@ private:
     std::size_t w_ = 0, h_ = 0, d_ = 0;
     std::vector<std::uint16_t> cost_;  // (H, W, D) matching costs
     std::vector<std::uint16_t> sum_;   // (H, W, D) costs summed over the paths
+    std::vector<std::uint16_t> sum2_;  // (H, W, D) the upward sweep's share (two-sweep schedule)
     std::vector<std::uint64_t> census_l_, census_r_;  // (H, W)
     std::vector<std::vector<std::uint16_t>> band_buf_, band_min_;  // per line band: L of the previous row
+    std::vector<std::uint16_t> sweep_rows_[2], sweep_min_[2];       // per sweep: L of the previous row, per path
     std::vector<std::int32_t> labels_;                 // speckle filter regions
     Image<std::uint8_t> mirror_l_, mirror_r_;          // match_right's mirrored pair
 };
