@@ -18,25 +18,31 @@ namespace parallax::render {
 enum class Texture : std::uint8_t { solid, checker, noise };
 
 namespace detail {
-inline float lattice_hash(std::int32_t ix, std::int32_t iy, std::uint32_t seed) noexcept
+// Finishes a lattice key into a value in [0, 1): one multiply-xorshift round.
+inline float lattice_value(std::uint32_t h) noexcept
 {
-    // Two multiply-xorshift rounds: enough mixing for a texture, and cheap (this runs 4x per octave per pixel).
-    std::uint32_t h = (std::uint32_t(ix) * 0x8DA6B343u) ^ (std::uint32_t(iy) * 0xD8163841u) ^ seed;
     h = (h ^ (h >> 15)) * 0x2C1B3C6Du;
     h ^= h >> 12;
     return float(h >> 8) * 0x1.0p-24f;
 }
+inline float lattice_hash(std::int32_t ix, std::int32_t iy, std::uint32_t seed) noexcept
+{
+    return lattice_value((std::uint32_t(ix) * 0x8DA6B343u) ^ (std::uint32_t(iy) * 0xD8163841u) ^ seed);
+}
 // Value noise in [0, 1): hashed lattice values, smoothstep-blended (Perlin 1985 without gradients).
+// The four corner keys share their products (k(x+1) = k(x) + K), which halves the hashing cost.
 inline float value_noise(float x, float y, std::uint32_t seed) noexcept
 {
     const float fx = std::floor(x), fy = std::floor(y);
-    const auto ix = std::int32_t(fx), iy = std::int32_t(fy);
     float tx = x - fx, ty = y - fy;
     tx = tx * tx * (3.f - 2.f * tx);
     ty = ty * ty * (3.f - 2.f * ty);
-    const float a = lattice_hash(ix, iy, seed), b = lattice_hash(ix + 1, iy, seed);
-    const float c = lattice_hash(ix, iy + 1, seed), d = lattice_hash(ix + 1, iy + 1, seed);
-    return (a + tx * (b - a)) + ty * ((c + tx * (d - c)) - (a + tx * (b - a)));
+    const std::uint32_t kx = std::uint32_t(std::int32_t(fx)) * 0x8DA6B343u, kx1 = kx + 0x8DA6B343u;
+    const std::uint32_t ky = (std::uint32_t(std::int32_t(fy)) * 0xD8163841u) ^ seed, ky1 = ((std::uint32_t(std::int32_t(fy)) + 1u) * 0xD8163841u) ^ seed;
+    const float a = lattice_value(kx ^ ky), b = lattice_value(kx1 ^ ky);
+    const float c = lattice_value(kx ^ ky1), d = lattice_value(kx1 ^ ky1);
+    const float ab = a + tx * (b - a);
+    return ab + ty * ((c + tx * (d - c)) - ab);
 }
 }  // namespace detail
 
@@ -60,8 +66,9 @@ struct Material {
         return {bright, dark, Texture::noise, cell, octaves, seed, false};
     }
 
-    // Colour at world point p on a surface with normal n.
-    Eigen::Vector3f albedo(const Eigen::Vector3f& p, const Eigen::Vector3f& n) const noexcept
+    // Colour at world point p on a surface with normal n. `footprint` (metres one pixel covers there)
+    // drops noise octaves with cells under two pixels: they would only alias (Nyquist), and they cost the most.
+    Eigen::Vector3f albedo(const Eigen::Vector3f& p, const Eigen::Vector3f& n, float footprint = 0.f) const noexcept
     {
         if (texture == Texture::solid) return colour;
         const float ax = std::abs(n.x()), ay = std::abs(n.y()), az = std::abs(n.z());
@@ -77,7 +84,8 @@ struct Material {
             return parity ? colour2 : colour;
         }
         float sum = 0.f, amplitude = 1.f, total = 0.f;
-        for (int o = 0; o < octaves; ++o) {
+        float cell = scale;
+        for (int o = 0; o < octaves && (o == 0 || cell >= 2.f * footprint); ++o, cell *= 0.5f) {
             sum += amplitude * detail::value_noise(s, t, seed + std::uint32_t(o) * 0x9E3779B9u);
             total += amplitude;
             amplitude *= 0.5f;

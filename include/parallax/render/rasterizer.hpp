@@ -280,7 +280,7 @@ inline Eigen::Vector3f sky_colour(const Lighting& light, const Eigen::Vector3f& 
 
 // Colour of a visible sample: material at the world point, Lambert + ambient.
 inline Eigen::Vector3f shade_sample(const Scene& scene, std::uint32_t id, const Eigen::Vector3f& p,
-                                    const Eigen::Vector3f& view) noexcept
+                                    const Eigen::Vector3f& view, float footprint) noexcept
 {
     const auto& tri = scene.triangles()[id];
     const Material& mat = scene.materials()[tri.material];
@@ -295,7 +295,7 @@ inline Eigen::Vector3f shade_sample(const Scene& scene, std::uint32_t id, const 
     if (mat.two_sided && n.dot(view) > 0.f) n = -n;
     const Lighting& light = scene.lighting;
     const Eigen::Vector3f lit = light.ambient + std::max(0.f, n.dot(light.sun_direction)) * light.sun_colour;
-    return mat.albedo(p, n).cwiseProduct(lit);
+    return mat.albedo(p, n, footprint).cwiseProduct(lit);
 }
 
 inline std::uint8_t to_byte(float c) noexcept { return std::uint8_t(std::clamp(c, 0.f, 1.f) * 255.f + 0.5f); }
@@ -317,6 +317,7 @@ inline void render(const Scene& scene, const Camera& camera, RenderTarget& targe
     const Eigen::Matrix3f& r = camera.rotation;
     const Eigen::Vector3f eye = camera.position;
     const float inf = std::numeric_limits<float>::infinity();
+    const float inv_f = 1.f / k.fx;  // metres per output pixel at unit depth: the texture footprint
     if (ss == 1) {  // the RL path: one sample per pixel, the ray stepped along the row
         const Eigen::Vector3f step = r.col(0) / rk.fx;
         for (int y = 0; y < k.height; ++y) {
@@ -332,7 +333,7 @@ inline void render(const Scene& scene, const Camera& camera, RenderTarget& targe
                 } else {
                     const float z = 1.f / buf.inv_depth[s];
                     target.depth[s] = z;
-                    colour = detail::shade_sample(scene, id, eye + z * ray, ray);
+                    colour = detail::shade_sample(scene, id, eye + z * ray, ray, z * inv_f);
                 }
                 std::uint8_t* px = target.rgb.data() + 3 * s;
                 px[0] = detail::to_byte(colour.x());
@@ -360,7 +361,7 @@ inline void render(const Scene& scene, const Camera& camera, RenderTarget& targe
                     }
                     const float z = 1.f / buf.inv_depth[s];
                     nearest = std::min(nearest, z);
-                    colour += detail::shade_sample(scene, id, eye + z * ray, ray);
+                    colour += detail::shade_sample(scene, id, eye + z * ray, ray, z * inv_f);
                 }
             colour *= weight;
             std::uint8_t* px = target.rgb.data() + (std::size_t(y) * std::size_t(k.width) + std::size_t(x)) * 3;

@@ -128,7 +128,7 @@ inline World make_indoor(const IndoorParams& p, Rng& rng)
     const float lx = b.x_max - b.x_min, ly = b.y_max - b.y_min, lz = b.z_ceiling - b.z_floor;
     const float mx = 0.5f * (b.x_min + b.x_max), my = 0.5f * (b.y_min + b.y_max), mz = 0.5f * (b.z_floor + b.z_ceiling);
     Scene& s = w.scene;
-    s.lighting.sun_direction = Eigen::Vector3f(0.3f, 0.2f, 0.93f).normalized();  // the roof lights, roughly
+    s.lighting.sun_direction = Eigen::Vector3f(-0.55f, 0.45f, 0.7f).normalized();  // the roof lights, roughly; slanted so cylinder sides shade
     s.lighting.sun_colour = {0.62f, 0.62f, 0.6f};
     s.lighting.ambient = {0.42f, 0.42f, 0.44f};
     const auto rx = [](float a) { return Eigen::AngleAxisf(a, Eigen::Vector3f::UnitX()).toRotationMatrix(); };
@@ -137,7 +137,7 @@ inline World make_indoor(const IndoorParams& p, Rng& rng)
     s.add(detail::placed_plane(lx, ly, Eigen::Matrix3f::Identity(), {mx, my, b.z_floor}),
           Material::checker({0.62f, 0.60f, 0.56f}, {0.45f, 0.44f, 0.42f}, 2.f));
     s.add(detail::placed_plane(lx, ly, rx(pi), {mx, my, b.z_ceiling}), Material::noise({0.55f, 0.55f, 0.58f}, {0.38f, 0.38f, 0.42f}, 3.f, 2, 11));
-    const Material wall = Material::noise({0.70f, 0.72f, 0.76f}, {0.42f, 0.45f, 0.52f}, 1.5f, 3, 23);
+    const Material wall = Material::noise({0.70f, 0.72f, 0.76f}, {0.42f, 0.45f, 0.52f}, 1.5f, 2, 23);
     s.add(detail::placed_plane(lx, lz, rx(0.5f * pi), {mx, b.y_max, mz}), wall);
     s.add(detail::placed_plane(lx, lz, rx(-0.5f * pi), {mx, b.y_min, mz}), wall);
     s.add(detail::placed_plane(lz, ly, ry(-0.5f * pi), {b.x_max, my, mz}), wall);
