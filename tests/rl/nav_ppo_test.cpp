@@ -1,0 +1,161 @@
+#include "parallax/rl/nav_ppo.hpp"
+
+#include "parallax/nets/cnn_encoder_decoder.hpp"
+#include "parallax/rl/cnn_feature_encoder.hpp"
+#include "parallax/rl/feature_extractor.hpp"
+#include "parallax/sim/nav_env.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+using namespace parallax;
+
+using Env = sim::NavEnv<sim::Terrain::indoor, 16>;
+using Fx = rl::AuxFeatureExtractor<CnnEncoderDecoder<Shape<16, 16, 3>, 4>, rl::AuxTask::view_synthesis>;
+using E2e = rl::CnnFeatureEncoder<Shape<16, 16, 3>, 4>;
+
+namespace {
+rl::NavPpoConfig small_config()
+{
+    rl::NavPpoConfig c;
+    c.n_envs = 2;
+    c.ppo.n_steps = 12;
+    c.ppo.batch_size = 8;
+    c.ppo.n_epochs = 2;
+    c.aux.every = 4;
+    c.aux.batch = 4;
+    return c;
+}
+sim::NavEnvParams short_episodes(double seconds = 2.0)
+{
+    auto p = sim::NavEnvParams::indoor();
+    p.time_limit = seconds;  // 20 steps by default: truncation happens inside the second rollout
+    return p;
+}
+
+// Everything a checkpoint holds, copied in memory (io/checkpoint.hpp writes the same visitors to a file).
+template <class Agent>
+struct Snapshot {
+    std::map<std::string, std::vector<unsigned char>> tensors, state;
+    std::map<std::string, std::vector<std::byte>, std::less<>> blobs;
+
+    explicit Snapshot(Agent& a)
+    {
+        auto grab = [&](auto& m) {
+            return [&m](std::string_view n, auto& x) {
+                auto& t = [&]() -> auto& { if constexpr (requires { x.value; }) return x.value; else return x; }();
+                auto& v = m[std::string(n)];
+                v.resize(t.size() * sizeof(float));
+                std::memcpy(v.data(), t.data(), v.size());
+            };
+        };
+        a.visit_parameters(grab(tensors));
+        a.visit_buffers(grab(tensors));
+        a.visit_state([&](std::string_view n, auto s) {
+            auto& v = state[std::string(n)];
+            v.resize(s.size_bytes());
+            std::memcpy(v.data(), s.data(), s.size_bytes());
+        });
+        a.save_blobs(blobs);
+    }
+    void restore(Agent& a) const
+    {
+        auto put = [&](std::string_view n, auto& x) {
+            auto& t = [&]() -> auto& { if constexpr (requires { x.value; }) return x.value; else return x; }();
+            const auto& v = tensors.at(std::string(n));
+            REQUIRE(v.size() == t.size() * sizeof(float));
+            std::memcpy(t.data(), v.data(), v.size());
+        };
+        a.visit_parameters(put);
+        a.visit_buffers(put);
+        a.visit_state([&](std::string_view n, auto s) {
+            const auto& v = state.at(std::string(n));
+            REQUIRE(v.size() == s.size_bytes());
+            std::memcpy(s.data(), v.data(), v.size());
+        });
+        a.load_blobs(blobs);
+    }
+};
+}  // namespace
+
+TEST_CASE("NavPpo: a rollout and an update on [features, nav]")
+{
+    static_assert(rl::NavPpo<Env, Fx>::observation_dim == 64 + 7);
+    rl::NavPpo<Env, Fx> agent(small_config(), short_episodes(1.0), 3, 48);
+    std::uint64_t calls = 0;
+    agent.rollout([&](std::uint64_t) { ++calls; });
+    CHECK(calls == 12);
+    CHECK(agent.steps() == 24);
+    agent.update();
+    const auto& st = agent.stats();
+    CHECK(st.updates == 1);
+    CHECK(std::isfinite(st.policy_loss));
+    CHECK(std::isfinite(st.value_loss));
+    CHECK(std::isfinite(st.aux_loss));  // 24 frames, an update every 4
+    CHECK(st.episodes >= 2);            // 12 steps, 10-step limit: every env ended an episode
+}
+
+TEST_CASE("NavPpo: a run resumed from its state matches the uninterrupted run")
+{
+    using Agent = rl::NavPpo<Env, Fx>;
+    Agent a(small_config(), short_episodes(), 5, 72);
+    for (int k = 0; k < 2; ++k) {
+        a.rollout([](std::uint64_t) {});
+        a.update();
+    }
+    Agent b(small_config(), short_episodes(), 5, 72);
+    b.rollout([](std::uint64_t) {});
+    b.update();
+    const Snapshot<Agent> snap(b);  // mid-episode: 12 of 20 steps
+    Agent c(small_config(), short_episodes(), 5, 72);
+    snap.restore(c);
+    CHECK(c.steps() == b.steps());
+    CHECK(c.env(1).state().position == b.env(1).state().position);
+    c.rollout([](std::uint64_t) {});
+    c.update();
+    const Snapshot<Agent> sa(a), sc(c);
+    CHECK(sa.tensors == sc.tensors);
+    CHECK(sa.state == sc.state);
+    CHECK(a.env(0).state().position == c.env(0).state().position);
+}
+
+TEST_CASE("NavPpo: the end-to-end encoder is trained by the PPO loss")
+{
+    rl::NavPpo<Env, E2e> agent(small_config(), short_episodes(), 7, 24);
+    std::vector<float> before(agent.extractor().encoder.conv1.conv0.weight.value.data(),
+                              agent.extractor().encoder.conv1.conv0.weight.value.data() + 8);
+    agent.rollout([](std::uint64_t) {});
+    agent.update();
+    std::vector<float> after(agent.extractor().encoder.conv1.conv0.weight.value.data(),
+                             agent.extractor().encoder.conv1.conv0.weight.value.data() + 8);
+    CHECK(before != after);
+    CHECK(std::isfinite(agent.stats().policy_loss));
+}
+
+TEST_CASE("NavPpo: deterministic and masked evaluation")
+{
+    rl::NavPpo<Env, Fx> agent(small_config(), short_episodes(), 9, 24);
+    agent.rollout([](std::uint64_t) {});
+    const auto a = agent.evaluate(3, 77, {}, true);
+    const auto b = agent.evaluate(3, 77, {}, true);
+    REQUIRE(a.size() == 3);
+    for (std::size_t k = 0; k < 3; ++k) {
+        CHECK(a[k].episode_return == b[k].episode_return);
+        CHECK(a[k].steps > 0);
+        CHECK(a[k].path.size() == a[k].steps + 1);
+        CHECK(a[k].progress >= 0.0);
+        CHECK(a[k].progress <= 1.0);
+    }
+    const auto img = agent.evaluate(3, 77, {rl::NavMask::Kind::image, 0});
+    const auto nav = agent.evaluate(3, 77, {rl::NavMask::Kind::nav, 0});
+    CHECK(img.size() == 3);
+    bool differs = false;
+    for (std::size_t k = 0; k < 3; ++k) differs |= nav[k].episode_return != a[k].episode_return;
+    CHECK(differs);  // the goal's x in the body frame drives the policy's first layer
+    CHECK_THROWS_AS(agent.evaluate(1, 77, {rl::NavMask::Kind::nav, 7}), parallax::Error);
+}
