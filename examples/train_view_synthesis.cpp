@@ -1,0 +1,221 @@
+// examples/train_view_synthesis.cpp: trains one of the four view-synthesis nets on a stereo dataset
+// folder (SPEC §2; the thesis's Table III), bidirectionally with the direction token.
+//
+// Net "swin_unet" | "swin_ed" | "cnn_unet" | "cnn_ed", preset "cpu" | "paper", resolution "64x64" |
+// "224x224" | "128x384" (compiled in). Writes to `out`: log.jsonl, checkpoint.bin (every N steps; a
+// rerun with the same out resumes exactly), samples/epoch_NNN.png (input | target | prediction),
+// summary.json and summary.md (the scale it ran at, next to the thesis's Table III).
+//   make_stereo_dataset --size=64 --train=400 --test=80 --out=data/stereo64 --baselines=[0.5]
+//   train_view_synthesis --data=data/stereo64/baseline_0.50m --net=swin_unet --train.epochs=5 --train.warmup_epochs=1
+#include "parallax/io/atomic_file.hpp"
+#include "parallax/io/json_config.hpp"
+#include "parallax/io/png.hpp"
+#include "parallax/nets/cnn_encoder_decoder.hpp"
+#include "parallax/nets/cnn_unet.hpp"
+#include "parallax/nets/swin_encoder_decoder.hpp"
+#include "parallax/nets/swin_unet.hpp"
+#include "parallax/vision/stereo_loader.hpp"
+#include "parallax/vision/view_synthesis_trainer.hpp"
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <unistd.h>
+
+using namespace parallax;
+namespace fs = std::filesystem;
+
+struct TrainConfig {
+    std::string net = "cnn_ed", preset = "cpu", resolution = "64x64";
+    std::string data = "data/stereo64/baseline_0.50m", out = "results/view_synthesis";
+    std::uint64_t seed = 1;
+    std::size_t threads = 0;            // 0: PARALLAX_NUM_THREADS or every core
+    std::size_t max_steps = 0;          // stop after this many steps in all (0: the whole schedule)
+    std::size_t checkpoint_every = 500;
+    std::size_t log_every = 10;
+    std::size_t samples = 4;            // test pairs drawn into samples/epoch_NNN.png
+    bool resume = true, cache = false;  // cache: decoded pairs in memory (small datasets)
+    vision::ViewSynthesisTrainOptions train;
+    vision::ViewSynthesisEvalOptions eval;
+    template <class V>
+    void fields(V& v)
+    {
+        v("net", net), v("preset", preset), v("resolution", resolution), v("data", data), v("out", out), v("seed", seed);
+        v("threads", threads), v("max_steps", max_steps), v("checkpoint_every", checkpoint_every), v("log_every", log_every);
+        v("samples", samples), v("resume", resume), v("cache", cache), v("train", train), v("eval", eval);
+    }
+};
+
+constexpr const char* embedded_config = R"({"net": "cnn_ed", "preset": "cpu", "resolution": "64x64",
+  "train": {"batch": 8, "epochs": 50, "warmup_epochs": 10, "loss": {"kind": "smooth_l1", "beta": 1.0}}})";
+
+// Thesis Table III (LPIPS, SSIM, PSNR): LDI split 128x384 150 epochs; AvoidBench outdoor 224x224 50 epochs, baseline 0.5 / 1.0 m.
+struct TableRow { const char* net; double v[3][3]; };
+constexpr TableRow table3[] = {{"swin_unet", {{0.163, 0.790, 20.8}, {0.197, 0.752, 21.2}, {0.260, 0.694, 19.6}}},
+                               {"cnn_unet", {{0.176, 0.787, 20.7}, {0.196, 0.754, 21.1}, {0.304, 0.681, 18.4}}},
+                               {"swin_ed", {{0.201, 0.781, 21.0}, {0.232, 0.769, 21.5}, {0.311, 0.716, 20.3}}},
+                               {"cnn_ed", {{0.438, 0.658, 18.8}, {0.411, 0.624, 19.4}, {0.464, 0.591, 17.3}}}};
+constexpr const char* table3_sets[] = {"LDI split, 128x384, 150 epochs", "AvoidBench outdoor 0.5 m, 224x224, 50 epochs",
+                                       "AvoidBench outdoor 1.0 m, 224x224, 50 epochs"};
+
+// The JSON-lines log, rewritten atomically; on resume, records past the checkpoint are dropped.
+struct Log {
+    fs::path path;
+    std::vector<std::string> lines;
+    void load(std::uint64_t upto)
+    {
+        std::ifstream in(path);
+        for (std::string s; std::getline(in, s);)
+            if (auto j = io::Json::parse(s, nullptr, false); !j.is_discarded() && j.value("step", upto + 1) <= upto) lines.push_back(s);
+    }
+    void add(const io::Json& j)
+    {
+        lines.push_back(j.dump());
+        std::string text;
+        for (const auto& l : lines) text += l + "\n";
+        io::write_file_atomic(path, text);
+    }
+};
+
+std::string clock_text(double s)
+{
+    char b[32];
+    std::snprintf(b, sizeof b, "%02d:%02d:%02d", int(s / 3600), int(s / 60) % 60, int(s) % 60);
+    return b;
+}
+
+template <class Net>
+int run(const TrainConfig& cfg)
+{
+    constexpr std::size_t H = Net::in_shape::dim(0), W = Net::in_shape::dim(1);
+    ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
+    const vision::StereoFolder folder(cfg.data);
+    const vision::StereoLoader<H, W> train(folder, "train", cfg.cache, &pool), test(folder, "test", cfg.cache, &pool);
+    auto net = std::make_unique<Net>();
+    Rng init = Rng(cfg.seed).split(100);
+    net->init(init);
+    vision::ViewSynthesisTrainer trainer(*net, cfg.train, train.size(), cfg.seed, &pool);
+    fs::create_directories(fs::path(cfg.out) / "samples");
+    const fs::path ckpt = fs::path(cfg.out) / "checkpoint.bin";
+    Log log{fs::path(cfg.out) / "log.jsonl", {}};
+    if (cfg.resume && fs::exists(ckpt)) {
+        trainer.load(ckpt);
+        std::printf("resumed from %s at step %llu\n", ckpt.c_str(), (unsigned long long)trainer.step());
+    }
+    log.load(trainer.step());
+    io::save_config(cfg, fs::path(cfg.out) / "config.json");
+    const std::uint64_t limit = cfg.max_steps ? std::min<std::uint64_t>(cfg.max_steps, trainer.total_steps()) : trainer.total_steps();
+    std::printf("%s/%s at %zux%zu: %zu parameters, %zu train / %zu test pairs (%s), %zu steps per epoch, %llu steps, %zu threads\n",
+                cfg.net.c_str(), cfg.preset.c_str(), H, W, parameter_count(*net), train.size(), test.size(), cfg.data.c_str(),
+                trainer.steps_per_epoch(), (unsigned long long)limit, pool.size());
+
+    vision::ViewSynthesisMetrics metrics;
+    auto evaluate = [&](std::size_t epoch) {  // PSNR/SSIM on the test split, and a PNG of the first predictions
+        const std::size_t ns = std::min(cfg.samples, test.size());
+        io::Image8 sheet{3 * W, ns * H, 3, std::vector<std::uint8_t>(ns * H * 3 * W * 3)};
+        metrics = vision::evaluate_view_synthesis(*net, test, cfg.eval, &pool, Rng(cfg.seed).split(200).split(epoch),
+                                                  [&](std::size_t k, int, const auto& in, const auto& tgt, const auto& pred, std::size_t b) {
+            if (k >= ns) return;
+            const std::array parts{&in, &tgt, &pred};
+            for (std::size_t p = 0; p < 3; ++p)
+                for (std::size_t y = 0; y < H; ++y)
+                    for (std::size_t x = 0; x < W * 3; ++x)
+                        sheet.pixels[((k * H + y) * 3 * W + p * W) * 3 + x] = std::uint8_t(std::clamp((*parts[p])(b, y, x / 3, x % 3), 0.f, 1.f) * 255.f + 0.5f);
+        });
+        char name[32];
+        std::snprintf(name, sizeof name, "epoch_%03zu.png", epoch);
+        if (ns) io::write_png(fs::path(cfg.out) / "samples" / name, sheet);
+        log.add({{"step", trainer.step()}, {"epoch", epoch}, {"test_psnr", metrics.psnr}, {"test_ssim", metrics.ssim},
+                 {"test_images", metrics.images}, {"eval_mode", cfg.eval.train_mode ? "train" : "inference"}});
+        std::fprintf(stderr, "\nepoch %zu: test PSNR %.2f dB, SSIM %.4f over %zu pairs\n", epoch, metrics.psnr, metrics.ssim, metrics.images);
+    };
+
+    const bool tty = isatty(2);
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::uint64_t first = trainer.step();
+    double window = 0;
+    std::size_t in_window = 0;
+    while (trainer.step() < limit) {
+        const auto s = trainer.train_step(train);
+        window += s.loss, ++in_window;
+        const std::uint64_t t = trainer.step();
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double ips = double((t - first) * cfg.train.batch) / secs, eta = secs / double(t - first) * double(limit - t);
+        if (tty || t % cfg.log_every == 0)
+            std::fprintf(stderr, "%s[%-30.*s] step %llu/%llu loss %.5f %.1f images/s ETA %s%s", tty ? "\r" : "", int(30 * t / limit),
+                         "==============================", (unsigned long long)t, (unsigned long long)limit, s.loss, ips,
+                         clock_text(eta).c_str(), tty ? "" : "\n");
+        if (t % cfg.log_every == 0 || t == limit) {
+            log.add({{"step", t}, {"epoch", trainer.epoch()}, {"loss", window / double(in_window)}, {"lr", s.lr}, {"images_per_s", ips}});
+            window = 0, in_window = 0;
+        }
+        if (t % trainer.steps_per_epoch() == 0 || t == limit) evaluate(std::size_t((t + trainer.steps_per_epoch() - 1) / trainer.steps_per_epoch()));
+        if (t % cfg.checkpoint_every == 0 || t == limit) trainer.save(ckpt, {{"config", io::to_json(cfg)}});
+    }
+    if (first == limit) evaluate(trainer.epoch());  // nothing left to train: evaluate what the checkpoint holds
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+    // Summary: the scale of this run next to the thesis's, JSON and markdown.
+    const TableRow* row = nullptr;
+    for (const auto& r : table3) row = cfg.net == r.net ? &r : row;
+    const double epochs_run = double(trainer.step()) / double(trainer.steps_per_epoch());
+    char scale[400];
+    std::snprintf(scale, sizeof scale, "%s preset at %zux%zu, %zu training pairs, %.2f of %zu epochs (%llu steps of batch %zu), "
+                  "%zu test pairs; the thesis trained the paper preset on 20,000 pairs (224x224, 50 epochs) or the LDI split (128x384, 150 epochs)",
+                  cfg.preset.c_str(), H, W, train.size(), epochs_run, cfg.train.epochs, (unsigned long long)trainer.step(), cfg.train.batch, metrics.images);
+    io::Json thesis = io::Json::array();
+    for (int d = 0; d < 3; ++d) thesis.push_back({{"set", table3_sets[d]}, {"lpips", row->v[d][0]}, {"ssim", row->v[d][1]}, {"psnr", row->v[d][2]}});
+    const io::Json summary = {{"program", "train_view_synthesis"}, {"net", cfg.net}, {"preset", cfg.preset}, {"resolution", cfg.resolution},
+                              {"parameters", parameter_count(*net)}, {"scale", scale}, {"data", cfg.data}, {"baseline_m", folder.info(0).baseline},
+                              {"threads", pool.size()}, {"steps", trainer.step()}, {"seconds_this_session", secs},
+                              {"test", {{"psnr", metrics.psnr}, {"ssim", metrics.ssim}, {"lpips", nullptr}, {"images", metrics.images},
+                                        {"mode", cfg.eval.train_mode ? "train (the thesis code's)" : "inference"}}},
+                              {"lpips_note", "not computed: VGG16/LPIPS weights cannot be downloaded here (Decision 10)"},
+                              {"thesis_table_iii", thesis}, {"config", io::to_json(cfg)}};
+    io::write_file_atomic(fs::path(cfg.out) / "summary.json", summary.dump(2) + "\n");
+    std::string md = "# View synthesis: " + cfg.net + " (" + cfg.preset + " preset, " + cfg.resolution + ")\n\nScale: " + scale + ".\n\n";
+    char line[256];
+    std::snprintf(line, sizeof line, "| this run (%s, baseline %.2f m) | not computed | %.3f | %.1f |\n", cfg.data.c_str(), folder.info(0).baseline,
+                  metrics.ssim, metrics.psnr);
+    md += "| | LPIPS | SSIM | PSNR (dB) |\n|---|---|---|---|\n" + std::string(line);
+    for (int d = 0; d < 3; ++d) {
+        std::snprintf(line, sizeof line, "| thesis Table III: %s | %.3f | %.3f | %.1f |\n", table3_sets[d], row->v[d][0], row->v[d][1], row->v[d][2]);
+        md += line;
+    }
+    md += "\nLPIPS needs VGG16/LPIPS weights that cannot be downloaded here (Decision 10). Evaluation in " +
+          std::string(cfg.eval.train_mode ? "train mode (the thesis code's)" : "inference mode") + ".\n";
+    io::write_file_atomic(fs::path(cfg.out) / "summary.md", md);
+    std::printf("done: step %llu, test PSNR %.2f dB, SSIM %.4f; %s/summary.md\n", (unsigned long long)trainer.step(), metrics.psnr, metrics.ssim, cfg.out.c_str());
+    return 0;
+}
+
+template <class Image>
+int run_net(const TrainConfig& cfg)
+{
+    const std::string k = cfg.net + "/" + cfg.preset;
+    if (k == "swin_unet/cpu") return run<SwinUNetCpu<Image>>(cfg);
+    if (k == "swin_unet/paper") return run<SwinUNetPaper<Image>>(cfg);
+    if (k == "swin_ed/cpu") return run<SwinEncoderDecoderCpu<Image>>(cfg);
+    if (k == "swin_ed/paper") return run<SwinEncoderDecoderPaper<Image>>(cfg);
+    if (k == "cnn_unet/cpu") return run<CnnUNetCpu<Image>>(cfg);
+    if (k == "cnn_unet/paper") return run<CnnUNetPaper<Image>>(cfg);
+    if (k == "cnn_ed/cpu") return run<CnnEncoderDecoderCpu<Image>>(cfg);
+    if (k == "cnn_ed/paper") return run<CnnEncoderDecoderPaper<Image>>(cfg);
+    throw io::Error("unknown_key", "config", "net/preset '" + k + "': net is swin_unet, swin_ed, cnn_unet or cnn_ed; preset cpu or paper");
+}
+
+int main(int argc, char** argv)
+try {
+    auto cfg = io::config_from_string<TrainConfig>(embedded_config);
+    if (io::apply_command_line(cfg, argc, argv).help) return std::printf("%s\n", io::to_json(cfg).dump(2).c_str()), 0;
+    if (cfg.resolution == "64x64") return run_net<Shape<64, 64, 3>>(cfg);
+    if (cfg.resolution == "224x224") return run_net<Shape<224, 224, 3>>(cfg);
+    if (cfg.resolution == "128x384") return run_net<Shape<128, 384, 3>>(cfg);
+    throw io::Error("unknown_key", "config", "resolution '" + cfg.resolution + "': compiled sizes are 64x64, 224x224 and 128x384");
+} catch (const std::exception& e) {
+    std::fprintf(stderr, "\ntrain_view_synthesis: %s\n", e.what());
+    return 1;
+}
