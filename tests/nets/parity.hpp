@@ -101,8 +101,14 @@ struct Report {
 };
 
 // Parameters the reference never uses (no grad.* entry, e.g. the Swin ED's concat_back_dim) must get a zero gradient.
-template <class Net>
-Report<Net> run(const std::string& name, parallax::ThreadPool* pool = nullptr, Tolerance tol = {})
+// `prepare(net)` runs on the net under test before anything else (e.g. to set drop-path rates to 0).
+struct NoPrepare {
+    template <class Net>
+    void operator()(Net&) const {}
+};
+
+template <class Net, class Prepare = NoPrepare>
+Report<Net> run(const std::string& name, parallax::ThreadPool* pool = nullptr, Tolerance tol = {}, Prepare prepare = {})
 {
     using namespace parallax;
     using Image = typename Net::in_shape;
@@ -110,6 +116,7 @@ Report<Net> run(const std::string& name, parallax::ThreadPool* pool = nullptr, T
     using Out = typename Net::out_shape;
     Report<Net> rep;
     auto net = std::make_unique<Net>();
+    prepare(*net);
     const auto weights = io::read_safetensors(data("nets_" + name + "_weights.safetensors"));
     const auto loaded = io::from_safetensors(*net, weights, name, false);
     CHECK(loaded.missing.empty());
@@ -166,9 +173,9 @@ Report<Net> run(const std::string& name, parallax::ThreadPool* pool = nullptr, T
         auto moved = std::make_unique<Net>();
         io::from_safetensors(*moved, after, name + " after.*", false);
         std::vector<std::vector<V>> want;
-        moved->visit_buffers([&](std::string_view, auto& t) { want.emplace_back(t.begin(), t.end()); });
+        parallax::visit_buffers(*moved, [&](std::string_view, auto& t) { want.emplace_back(t.begin(), t.end()); });
         std::size_t i = 0;
-        net->visit_buffers([&](std::string_view n, auto& t) {
+        parallax::visit_buffers(*net, [&](std::string_view n, auto& t) {
             INFO(std::string(n));
             for (std::size_t k = 0; k < t.size(); ++k) CHECK(double(t[k]) == doctest::Approx(double(want[i][k])).epsilon(tol.output));
             ++i;
