@@ -18,11 +18,7 @@ TEST_CASE("sgm: the vector path step equals the scalar reference")
         std::vector<std::uint16_t> lp(d_count + 2, vision::detail::sgm_inf), c(d_count), l1(d_count + 2), l2(d_count + 2), s1(d_count), s2(d_count);
         for (std::size_t d = 0; d < d_count; ++d) lp[d + 1] = std::uint16_t(rng.below(300)), c[d] = std::uint16_t(rng.below(64)), s1[d] = s2[d] = std::uint16_t(rng.below(1000));
         const std::uint16_t minp = *std::min_element(lp.begin() + 1, lp.end() - 1);
-#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
         const auto a = vision::detail::sgm_step_simd<true>(lp.data() + 1, minp, c.data(), l1.data() + 1, s1.data(), d_count, 7, 100);
-#else
-        const auto a = vision::detail::sgm_step_scalar<true>(lp.data() + 1, minp, c.data(), l1.data() + 1, s1.data(), d_count, 7, 100);
-#endif
         const auto b = vision::detail::sgm_step_scalar<true>(lp.data() + 1, minp, c.data(), l2.data() + 1, s2.data(), d_count, 7, 100);
         CHECK(a == b);
         CHECK(l1 == l2);

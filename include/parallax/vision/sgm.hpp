@@ -415,19 +415,12 @@ private:
                     // Candidates d = 0..n-1 land on right pixels x - dmin - d >= 0.
                     if (x >= std::size_t(dmin)) {
                         const std::size_t n = std::min(d_, x - std::size_t(dmin) + 1), at = w_ - 1 - (x - std::size_t(dmin));
-#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
                         if constexpr (Simd) detail::sgm_track_right_simd(sp, n, rev_cost.data() + at, rev_d.data() + at);
-                        else
-#endif
-                            detail::sgm_track_right_scalar(sp, n, rev_cost.data() + at, rev_d.data() + at);
+                        else detail::sgm_track_right_scalar(sp, n, rev_cost.data() + at, rev_d.data() + at);
                     }
                     o[x] = invalid_disparity;
                     if (x < x_valid) continue;
-#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
                     const auto win = Simd ? detail::sgm_winner_simd(sp, d_, opt_.uniqueness) : detail::sgm_winner_scalar(sp, d_, opt_.uniqueness);
-#else
-                    const auto win = detail::sgm_winner_scalar(sp, d_, opt_.uniqueness);
-#endif
                     if (!win.unique) continue;
                     const std::size_t best = win.d;
                     float disp = float(dmin) + float(best);

@@ -49,7 +49,9 @@ inline std::uint16_t sgm_step_scalar(const std::uint16_t* lp, std::uint16_t minp
     return mn;
 }
 
-#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+// xsimd 8.1's AVX-512BW saturating add and select do not compile under GCC without optimisation
+// (its intrinsics are casting macros there), so that configuration takes the scalar loops.
+#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE) && !(defined(__GNUC__) && !defined(__clang__) && !defined(__OPTIMIZE__) && defined(__AVX512BW__))
 inline constexpr bool sgm_has_simd = true;
 using sgm_batch = xsimd::batch<std::uint16_t, xsimd::default_arch>;
 
@@ -105,8 +107,6 @@ inline std::uint16_t sgm_step_simd(const std::uint16_t* lp, std::uint16_t minp, 
     if (d < d_count) mn = std::min(mn, sgm_step_scalar<Accumulate>(lp + d, minp, c + d, lc + d, s + d, d_count - d, p1, p2));
     return mn;
 }
-#else
-inline constexpr bool sgm_has_simd = false;
 #endif
 
 // Winner-takes-all of one pixel: the first d of least cost, and whether it is unique (no cost
@@ -138,7 +138,7 @@ inline void sgm_track_right_scalar(const std::uint16_t* sp, std::size_t n, std::
         if (sp[d] < rev_cost[d]) rev_cost[d] = sp[d], rev_d[d] = std::uint16_t(d);
 }
 
-#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE) && !(defined(__GNUC__) && !defined(__clang__) && !defined(__OPTIMIZE__) && defined(__AVX512BW__))
 inline SgmWinner sgm_winner_simd(const std::uint16_t* sp, std::size_t d_count, int uniqueness) noexcept
 {
     using B = sgm_batch;
@@ -195,6 +195,23 @@ inline void sgm_track_right_simd(const std::uint16_t* sp, std::size_t n, std::ui
     for (; d < n; ++d)
         if (sp[d] < rev_cost[d]) rev_cost[d] = sp[d], rev_d[d] = std::uint16_t(d);
 }
+#else
+// Without a usable instruction set the "vector" kernels are the references, so callers need no #if.
+inline constexpr bool sgm_has_simd = false;
+template <bool Accumulate>
+inline std::uint16_t sgm_step_simd(const std::uint16_t* lp, std::uint16_t minp, const std::uint16_t* c, std::uint16_t* lc,
+                                   std::uint16_t* s, std::size_t d_count, std::uint16_t p1, std::uint16_t p2) noexcept
+{
+    return sgm_step_scalar<Accumulate>(lp, minp, c, lc, s, d_count, p1, p2);
+}
+inline SgmWinner sgm_winner_simd(const std::uint16_t* sp, std::size_t d_count, int uniqueness) noexcept
+{
+    return sgm_winner_scalar(sp, d_count, uniqueness);
+}
+inline void sgm_track_right_simd(const std::uint16_t* sp, std::size_t n, std::uint16_t* rev_cost, std::uint16_t* rev_d) noexcept
+{
+    sgm_track_right_scalar(sp, n, rev_cost, rev_d);
+}
 #endif
 
 // The kernel the matcher uses: the vector one where xsimd has an instruction set, else the reference.
@@ -202,11 +219,7 @@ template <bool Accumulate>
 inline std::uint16_t sgm_step(const std::uint16_t* lp, std::uint16_t minp, const std::uint16_t* c, std::uint16_t* lc,
                               std::uint16_t* s, std::size_t d_count, std::uint16_t p1, std::uint16_t p2) noexcept
 {
-#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
     return sgm_step_simd<Accumulate>(lp, minp, c, lc, s, d_count, p1, p2);
-#else
-    return sgm_step_scalar<Accumulate>(lp, minp, c, lc, s, d_count, p1, p2);
-#endif
 }
 
 // First pixel of a path: L = C.
