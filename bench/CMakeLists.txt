@@ -16,3 +16,11 @@ foreach(src ${PARALLAX_BENCH_SOURCES})
         target_compile_definitions(${name} PRIVATE PARALLAX_HAVE_OPENBLAS=1)
     endif()
 endforeach()
+
+# OpenCV's StereoSGBM is bench/stereo's baseline; sgm_bench finds its headers with __has_include.
+if(PkgConfig_FOUND)
+    pkg_check_modules(PARALLAX_OPENCV QUIET IMPORTED_TARGET opencv4)
+endif()
+if(PARALLAX_OPENCV_FOUND AND TARGET sgm_bench)
+    target_link_libraries(sgm_bench PRIVATE PkgConfig::PARALLAX_OPENCV)
+endif()
