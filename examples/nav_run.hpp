@@ -1,0 +1,416 @@
+// examples/nav_run.hpp: the navigation training run shared by train_navigation.cpp and pipeline.cpp.
+//
+// One run = one extractor on one environment for several seeds. Per seed: PPO with the auxiliary
+// task, a progress bar (steps/s, episode reward, auxiliary loss, ETA), an evaluation every
+// eval_every steps (eval_episodes deterministic episodes on fixed maps), a JSON-lines log and an
+// atomic checkpoint of the whole training state that a re-run resumes exactly. At the end: final and
+// masked evaluations, mission progress against steps (mean +- std over seeds, Figs. 6/9/11), a top
+// view of the evaluation trajectories (Fig. 8) and a markdown row (Tables IV, V, VIII, IX).
+#pragma once
+
+#include "parallax/io/atomic_file.hpp"
+#include "parallax/io/checkpoint.hpp"
+#include "parallax/io/json_config.hpp"
+#include "parallax/io/png.hpp"
+#include "parallax/rl/nav_ppo.hpp"
+#include "parallax/sim/nav_env.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace nav_run {
+
+using namespace parallax;
+using Json = nlohmann::ordered_json;
+
+struct RunConfig {
+    std::string extractor = "view_synthesis";  // none | autoencoder | view_synthesis | depth_output | depth_bottleneck
+    std::string architecture = "cnn_ed";       // cnn_ed | cnn_unet | swin_ed | swin_unet
+    std::string preset = "cpu";                // cpu | paper (Decision 2)
+    std::string terrain = "indoor";            // indoor | outdoor
+    std::size_t resolution = 64;               // 64 | 32
+    float baseline = 0.48f;                    // m, stereo rig (Table IX)
+    bool symmetric = false;                    // true: both cameras at +-B/2 (AvoidBench's rig)
+    std::uint64_t steps = 1'000'000;
+    std::vector<std::uint64_t> seeds = {1, 2, 3, 4};
+    std::size_t threads = 0;                   // 0: every core
+    std::uint64_t eval_every = 100'000;        // Decision 20
+    std::size_t eval_episodes = 10;
+    std::uint64_t eval_seed = 2023;            // the fixed evaluation maps
+    std::size_t final_episodes = 10;           // final table (the thesis: 10 per seed, 40 in all)
+    bool masked = true;                        // Tables IV and VIII after training
+    std::uint64_t checkpoint_every = 10;       // rollouts
+    bool resume = true;
+    bool progress = true;
+    std::string out = "results/train_navigation";
+    rl::NavPpoConfig agent;
+    sim::NavEnvParams env;
+
+    template <class V>
+    void fields(V& v)
+    {
+        v("extractor", extractor);
+        v("architecture", architecture);
+        v("preset", preset);
+        v("terrain", terrain);
+        v("resolution", resolution);
+        v("baseline", baseline);
+        v("symmetric", symmetric);
+        v("steps", steps);
+        v("seeds", seeds);
+        v("threads", threads);
+        v("eval_every", eval_every);
+        v("eval_episodes", eval_episodes);
+        v("eval_seed", eval_seed);
+        v("final_episodes", final_episodes);
+        v("masked", masked);
+        v("checkpoint_every", checkpoint_every);
+        v("resume", resume);
+        v("progress", progress);
+        v("out", out);
+        v("agent", agent);
+        v("env", env);
+    }
+    std::string label() const
+    {
+        return extractor + " / " + architecture + " / " + preset + " / " + terrain + " " + std::to_string(resolution) + "px / " +
+               (symmetric ? "symmetric " : "asymmetric ") + std::to_string(baseline).substr(0, 4) + " m";
+    }
+};
+
+struct Summary {  // mean and std over episodes
+    double reward = 0, reward_sd = 0, progress = 0, progress_sd = 0, success = 0, collision = 0;
+    std::size_t episodes = 0;
+};
+inline Summary summarize(const std::vector<rl::NavEpisode>& eps)
+{
+    Summary s;
+    s.episodes = eps.size();
+    if (eps.empty()) return s;
+    const double n = double(eps.size());
+    for (const auto& e : eps) s.reward += e.episode_return / n, s.progress += e.progress / n, s.success += e.success / n, s.collision += e.collision / n;
+    for (const auto& e : eps)
+        s.reward_sd += (e.episode_return - s.reward) * (e.episode_return - s.reward) / n,
+            s.progress_sd += (e.progress - s.progress) * (e.progress - s.progress) / n;
+    s.reward_sd = std::sqrt(s.reward_sd);
+    s.progress_sd = std::sqrt(s.progress_sd);
+    return s;
+}
+inline Json to_json(const Summary& s)
+{
+    return {{"episodes", s.episodes}, {"reward", s.reward},     {"reward_std", s.reward_sd}, {"progress", s.progress},
+            {"progress_std", s.progress_sd}, {"success_rate", s.success}, {"collision_rate", s.collision}};
+}
+
+// A small RGB canvas for the report's figures.
+struct Canvas {
+    io::Image8 img;
+    Canvas(std::size_t w, std::size_t h, std::uint8_t bg = 255) { img = {w, h, 3, std::vector<std::uint8_t>(w * h * 3, bg)}; }
+    void put(int x, int y, std::array<std::uint8_t, 3> c)
+    {
+        if (x < 0 || y < 0 || x >= int(img.width) || y >= int(img.height)) return;
+        for (std::size_t k = 0; k < 3; ++k) img.at(std::size_t(y), std::size_t(x), k) = c[k];
+    }
+    void line(double ax, double ay, double bx, double by, std::array<std::uint8_t, 3> c, int thick = 1)
+    {
+        const int n = int(std::max(std::abs(bx - ax), std::abs(by - ay))) + 1;
+        for (int k = 0; k <= n; ++k) {
+            const double t = double(k) / n;
+            for (int d = 0; d < thick; ++d) put(int(ax + t * (bx - ax)) + d, int(ay + t * (by - ay)), c);
+        }
+    }
+    void disc(double cx, double cy, double r, std::array<std::uint8_t, 3> c)
+    {
+        for (int y = int(cy - r) - 1; y <= int(cy + r) + 1; ++y)
+            for (int x = int(cx - r) - 1; x <= int(cx + r) + 1; ++x)
+                if (std::hypot(x - cx, y - cy) <= r) put(x, y, c);
+    }
+};
+
+// Mission progress against steps: mean line, +-1 std band, one colour per curve (Figs. 6, 9, 11).
+struct Curve {
+    std::string name;
+    std::vector<double> steps, mean, sd;
+};
+inline void plot_progress(const std::vector<Curve>& curves, double max_steps, const std::filesystem::path& path)
+{
+    const int w = 640, h = 360, l = 50, r = 20, t = 20, b = 40;
+    Canvas c(w, h);
+    auto px = [&](double s) { return l + (w - l - r) * s / std::max(max_steps, 1.0); };
+    auto py = [&](double p) { return h - b - (h - t - b) * std::clamp(p, 0.0, 1.0); };
+    for (int k = 0; k <= 4; ++k) c.line(l, py(k / 4.0), w - r, py(k / 4.0), {225, 225, 225});  // 0, 25, ..., 100 %
+    for (int k = 0; k <= 5; ++k) c.line(px(max_steps * k / 5), h - b, px(max_steps * k / 5), h - b + 5, {0, 0, 0});
+    c.line(l, h - b, w - r, h - b, {0, 0, 0});
+    c.line(l, t, l, h - b, {0, 0, 0});
+    const std::array<std::array<std::uint8_t, 3>, 5> colours{{{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189}}};
+    for (std::size_t i = 0; i < curves.size(); ++i) {
+        const auto& cv = curves[i];
+        const auto col = colours[i % colours.size()];
+        const std::array<std::uint8_t, 3> light{std::uint8_t(255 - (255 - col[0]) / 4), std::uint8_t(255 - (255 - col[1]) / 4),
+                                                std::uint8_t(255 - (255 - col[2]) / 4)};
+        for (std::size_t k = 0; k < cv.steps.size(); ++k) c.line(px(cv.steps[k]), py(cv.mean[k] - cv.sd[k]), px(cv.steps[k]), py(cv.mean[k] + cv.sd[k]), light, 3);
+        for (std::size_t k = 1; k < cv.steps.size(); ++k)
+            c.line(px(cv.steps[k - 1]), py(cv.mean[k - 1]), px(cv.steps[k]), py(cv.mean[k]), col, 2);
+        for (std::size_t k = 0; k < cv.steps.size(); ++k) c.disc(px(cv.steps[k]), py(cv.mean[k]), 3, col);
+        c.disc(w - r - 10, t + 10 + 14 * double(i), 4, col);  // legend swatch (names are in report.md)
+    }
+    io::write_png(path, c.img);
+}
+
+// Top view of evaluation episodes on their maps (Fig. 8): the first map's obstacles and walls, and
+// every episode flown on it; the start green, a crash black, the success line yellow.
+template <class Env>
+void plot_top_view(const typename Env::Params& params, std::uint64_t eval_seed, const std::vector<rl::NavEpisode>& eps,
+                   const std::filesystem::path& path)
+{
+    typename Env::Params p = params;
+    p.evaluation = true;
+    Env env(p);
+    env.reset(Rng(eval_seed).split(0));
+    const auto& world = env.episode().world;
+    const double s = 12, x0 = -6, x1 = 42, y0 = -13, y1 = 13;
+    Canvas c(std::size_t((x1 - x0) * s), std::size_t((y1 - y0) * s), 240);
+    auto X = [&](double x) { return (x - x0) * s; };
+    auto Y = [&](double y) { return (y1 - y) * s; };
+    const auto& bb = world.bounds;
+    c.line(X(bb.x_min), Y(bb.y_min), X(bb.x_max), Y(bb.y_min), {60, 60, 60}, 2);
+    c.line(X(bb.x_min), Y(bb.y_max), X(bb.x_max), Y(bb.y_max), {60, 60, 60}, 2);
+    for (const auto& o : world.obstacles) c.disc(X(o.centre.x()), Y(o.centre.y()), o.radius * s, {200, 40, 30});
+    c.line(X(p.success_x), Y(-12), X(p.success_x), Y(12), {230, 180, 0});
+    // Only episode 0 flies this map; later episodes use other maps, so draw episode 0 boldly and the rest thin.
+    for (std::size_t k = 0; k < eps.size(); ++k) {
+        const auto& path_k = eps[k].path;
+        const std::array<std::uint8_t, 3> col = k == 0 ? std::array<std::uint8_t, 3>{20, 60, 220} : std::array<std::uint8_t, 3>{150, 170, 230};
+        for (std::size_t i = 1; i < path_k.size(); ++i)
+            c.line(X(path_k[i - 1][0]), Y(path_k[i - 1][1]), X(path_k[i][0]), Y(path_k[i][1]), col, k == 0 ? 2 : 1);
+        if (!path_k.empty()) {
+            c.disc(X(path_k.front()[0]), Y(path_k.front()[1]), 4, {0, 160, 0});
+            if (eps[k].collision) c.disc(X(path_k.back()[0]), Y(path_k.back()[1]), 4, {0, 0, 0});
+        }
+    }
+    c.disc(X(env.episode().goal.x()), Y(env.episode().goal.y()), 5, {230, 140, 0});
+    io::write_png(path, c.img);
+}
+
+// What one seed produced.
+struct SeedResult {
+    std::vector<double> eval_steps, eval_progress, eval_reward;
+    std::vector<rl::NavEpisode> final_episodes;
+    Json masked = Json::object();
+    double seconds = 0;
+    bool resumed = false;
+};
+
+// Everything besides tensors that the checkpoint carries: the agent's fixed-size state rides in the
+// optimizer slot of io::save_checkpoint (named spans), the env replay logs in blobs.
+template <class Agent>
+struct StateView {
+    Agent& agent;
+    template <class F>
+    void visit_state(F&& f) { agent.visit_state(f); }
+};
+
+template <class Env, class Extractor, class Printer>
+SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params, std::uint64_t seed, ThreadPool& pool, Printer&& print)
+{
+    using Agent = rl::NavPpo<Env, Extractor>;
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::path(cfg.out) / ("seed_" + std::to_string(seed));
+    fs::create_directories(dir);
+    auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);
+    agent->set_lr_horizon(cfg.steps);
+    SeedResult res;
+    std::vector<std::string> log_lines;
+    const fs::path ckpt = dir / "checkpoint.bin", log_path = dir / "log.jsonl";
+    if (cfg.resume && fs::exists(ckpt)) {
+        StateView<Agent> sv{*agent};
+        const auto extras = io::load_checkpoint(ckpt, *agent, sv);
+        agent->load_blobs(extras.blobs);
+        for (const auto& l : extras.metadata.at("log")) log_lines.push_back(l.template get<std::string>());
+        for (const auto& e : extras.metadata.at("evals")) {
+            res.eval_steps.push_back(e[0]);
+            res.eval_progress.push_back(e[1]);
+            res.eval_reward.push_back(e[2]);
+        }
+        res.resumed = true;
+        print("seed " + std::to_string(seed) + ": resumed at step " + std::to_string(agent->steps()) + " from " + ckpt.string() + "\n");
+    }
+    auto write_log = [&] {
+        std::string text;
+        for (const auto& l : log_lines) text += l + "\n";
+        io::write_file_atomic(log_path, text);
+    };
+    auto evaluate = [&] {
+        const auto s = summarize(agent->evaluate(cfg.eval_episodes, cfg.eval_seed));
+        res.eval_steps.push_back(double(agent->steps()));
+        res.eval_progress.push_back(s.progress);
+        res.eval_reward.push_back(s.reward);
+        Json j = {{"type", "eval"}, {"steps", agent->steps()}};
+        j.update(to_json(s));
+        log_lines.push_back(j.dump());
+        return s;
+    };
+    if (agent->steps() == 0) evaluate();
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::uint64_t start_steps = agent->steps();
+    double last_return = NAN, last_aux = NAN;
+    std::uint64_t next_eval = (agent->steps() / cfg.eval_every + 1) * cfg.eval_every;
+    std::uint64_t rollouts = 0;
+    double next_print = 0;
+    while (agent->steps() < cfg.steps) {
+        agent->rollout([&](std::uint64_t steps) {
+            if (!cfg.progress) return;
+            const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            if (secs < next_print) return;
+            next_print = secs + 0.5;
+            const double rate = double(steps - start_steps) / std::max(secs, 1e-9);
+            const double eta = double(cfg.steps - std::min(cfg.steps, steps)) / std::max(rate, 1e-9);
+            const int width = 30, filled = int(width * double(steps) / double(cfg.steps));
+            char bar[256], ret[32], aux[32];
+            std::snprintf(ret, sizeof ret, std::isfinite(last_return) ? "%7.2f" : "      -", last_return);  // no episode ended yet
+            std::snprintf(aux, sizeof aux, std::isfinite(last_aux) ? "%.4f" : "-", last_aux);
+            std::snprintf(bar, sizeof bar, "\r[%-*s] %8llu/%llu  %6.1f steps/s  episode reward %s  aux loss %s  ETA %5.0f s ", width,
+                          std::string(std::size_t(std::clamp(filled, 0, width)), '#').c_str(), (unsigned long long)steps,
+                          (unsigned long long)cfg.steps, rate, ret, aux, eta);
+            print(bar);
+        });
+        agent->update();
+        ++rollouts;
+        const auto& st = agent->stats();
+        if (std::isfinite(st.mean_return)) last_return = st.mean_return;
+        if (std::isfinite(st.aux_loss)) last_aux = st.aux_loss;
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        Json j = {{"type", "train"}, {"steps", st.steps}, {"updates", st.updates}, {"seconds", secs}, {"episodes", st.episodes},
+                  {"mean_return", std::isfinite(st.mean_return) ? Json(st.mean_return) : Json()},
+                  {"mean_progress", std::isfinite(st.mean_progress) ? Json(st.mean_progress) : Json()},
+                  {"success_rate", std::isfinite(st.success_rate) ? Json(st.success_rate) : Json()},
+                  {"aux_loss", std::isfinite(st.aux_loss) ? Json(st.aux_loss) : Json()}, {"policy_loss", st.policy_loss},
+                  {"value_loss", st.value_loss}, {"entropy", st.entropy}, {"approx_kl", st.approx_kl}, {"clip_fraction", st.clip_fraction}};
+        log_lines.push_back(j.dump());
+        if (agent->steps() >= next_eval || agent->steps() >= cfg.steps) {
+            const auto s = evaluate();
+            if (cfg.progress) print("\n");
+            char line[200];
+            std::snprintf(line, sizeof line, "seed %llu: eval at %llu steps: reward %.2f +- %.2f, progress %.1f%% +- %.1f%%, success %.0f%%\n",
+                          (unsigned long long)seed, (unsigned long long)agent->steps(), s.reward, s.reward_sd, 100 * s.progress,
+                          100 * s.progress_sd, 100 * s.success);
+            print(line);
+            while (next_eval <= agent->steps()) next_eval += cfg.eval_every;
+        }
+        if ((cfg.checkpoint_every && rollouts % cfg.checkpoint_every == 0) || agent->steps() >= cfg.steps) {
+            io::CheckpointExtras extras;
+            extras.metadata = {{"program", "train_navigation"}, {"config", io::to_json(cfg)}, {"seed", seed}, {"steps", agent->steps()}};
+            extras.metadata["log"] = log_lines;
+            Json evals = Json::array();
+            for (std::size_t k = 0; k < res.eval_steps.size(); ++k) evals.push_back({res.eval_steps[k], res.eval_progress[k], res.eval_reward[k]});
+            extras.metadata["evals"] = evals;
+            agent->save_blobs(extras.blobs);
+            StateView<Agent> sv{*agent};
+            io::save_checkpoint(ckpt, *agent, sv, extras);
+        }
+        write_log();
+    }
+    res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    res.final_episodes = agent->evaluate(cfg.final_episodes, cfg.eval_seed, {}, true);
+    if (cfg.masked) {
+        res.masked["image"] = to_json(summarize(agent->evaluate(cfg.final_episodes, cfg.eval_seed, {rl::NavMask::Kind::image, 0})));
+        static constexpr const char* names[10] = {"x_t", "y_t", "z_t", "v_x", "v_y", "v_z", "w_z", "x_g", "y_g", "z_g"};
+        for (std::size_t i = 0; i < Env::nav_dim; ++i)
+            res.masked[names[i]] = to_json(summarize(agent->evaluate(cfg.final_episodes, cfg.eval_seed, {rl::NavMask::Kind::nav, i})));
+    }
+    return res;
+}
+
+// All seeds, then the report: report.json, report.md (the table row), progress.png, top_view.png.
+template <class Env, class Extractor, class Printer>
+Json run(const RunConfig& cfg, Printer&& print)
+{
+    namespace fs = std::filesystem;
+    typename Env::Params p = cfg.env;
+    if constexpr (Env::terrain == sim::Terrain::outdoor) {
+        if (cfg.env.poisson_radius_min == sim::NavEnvParams{}.poisson_radius_min) {  // defaults: switch to the outdoor radii
+            const auto o = sim::NavEnvParams::outdoor();
+            p.poisson_radius_min = o.poisson_radius_min, p.poisson_radius_max = o.poisson_radius_max,
+            p.poisson_radius_evaluation = o.poisson_radius_evaluation;
+        }
+    }
+    p.baseline = cfg.baseline;
+    if (cfg.symmetric) p.left_camera[1] = cfg.baseline / 2;  // left at +B/2, right B to its right (-B/2)
+    p.render_right = Extractor::trained_by_rl ? false : cfg.extractor == "view_synthesis";
+    ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
+    fs::create_directories(cfg.out);
+    io::save_config(cfg, fs::path(cfg.out) / "config.json");
+    print("train_navigation: " + cfg.label() + ", " + std::to_string(Extractor::feature_size) + " image features + " +
+          std::to_string(Env::nav_dim) + " nav, " + std::to_string(cfg.steps) + " steps x " + std::to_string(cfg.seeds.size()) +
+          " seeds, " + std::to_string(cfg.agent.n_envs) + " envs, " + std::to_string(pool.size()) + " threads\n");
+    std::vector<SeedResult> results;
+    std::vector<rl::NavEpisode> all_final;
+    for (std::uint64_t seed : cfg.seeds) {
+        results.push_back(run_seed<Env, Extractor>(cfg, p, seed, pool, print));
+        all_final.insert(all_final.end(), results.back().final_episodes.begin(), results.back().final_episodes.end());
+    }
+    // Mean and std over seeds at each evaluation step (the curves share their steps).
+    Curve curve{cfg.extractor, {}, {}, {}};
+    const std::size_t points = results.front().eval_steps.size();
+    for (std::size_t k = 0; k < points; ++k) {
+        double m = 0, v = 0, n = 0;
+        for (const auto& r : results)
+            if (k < r.eval_progress.size()) m += r.eval_progress[k], n += 1;
+        m /= n;
+        for (const auto& r : results)
+            if (k < r.eval_progress.size()) v += (r.eval_progress[k] - m) * (r.eval_progress[k] - m) / n;
+        curve.steps.push_back(results.front().eval_steps[k]);
+        curve.mean.push_back(m);
+        curve.sd.push_back(std::sqrt(v));
+    }
+    plot_progress({curve}, double(cfg.steps), fs::path(cfg.out) / "progress.png");
+    plot_top_view<Env>(p, cfg.eval_seed, results.front().final_episodes, fs::path(cfg.out) / "top_view.png");
+    const Summary fin = summarize(all_final);
+    char row[512];
+    std::snprintf(row, sizeof row, "| %s | %.1f ± %.1f | %.1f%% ± %.1f%% | %.1f%% |", cfg.label().c_str(), fin.reward, fin.reward_sd,
+                  100 * fin.progress, 100 * fin.progress_sd, 100 * fin.success);
+    std::string md = "# train_navigation report\n\n" + std::string("Run: ") + cfg.label() + ", " + std::to_string(cfg.steps) +
+                     " steps per seed, seeds";
+    for (auto s : cfg.seeds) md += " " + std::to_string(s);
+    md += ". Final evaluation: " + std::to_string(fin.episodes) + " deterministic episodes on the fixed evaluation maps.\n\n";
+    md += "| setup | reward (mean ± std) | mission progress (mean ± std) | success rate |\n|---|---|---|---|\n" + std::string(row) + "\n";
+    Json masked = Json::object();
+    if (cfg.masked) {
+        md += "\nMasked evaluation (Tables IV and VIII), first seed:\n\n| masked | reward | mission progress | success rate |\n|---|---|---|---|\n";
+        for (const auto& item : results.front().masked.items()) {
+            const std::string name = item.key();
+            const Json& s = item.value();
+            char r2[256];
+            std::snprintf(r2, sizeof r2, "| %s | %.1f ± %.1f | %.1f%% ± %.1f%% | %.1f%% |\n", name.c_str(), s["reward"].template get<double>(),
+                          s["reward_std"].template get<double>(), 100 * s["progress"].template get<double>(), 100 * s["progress_std"].template get<double>(),
+                          100 * s["success_rate"].template get<double>());
+            md += r2;
+        }
+        masked = results.front().masked;
+    }
+    md += "\nFigures: progress.png (evaluation mission progress against steps, mean ± std over seeds), top_view.png (final evaluation "
+          "trajectories; bold: the first evaluation map, whose obstacles are drawn).\n";
+    Json seeds = Json::array();
+    for (std::size_t i = 0; i < results.size(); ++i) {
+        Json c = Json::array();
+        for (std::size_t k = 0; k < results[i].eval_steps.size(); ++k) c.push_back({results[i].eval_steps[k], results[i].eval_progress[k], results[i].eval_reward[k]});
+        seeds.push_back({{"seed", cfg.seeds[i]}, {"seconds", results[i].seconds}, {"resumed", results[i].resumed}, {"evals", c},
+                         {"final", to_json(summarize(results[i].final_episodes))}});
+    }
+    Json report = {{"program", "train_navigation"}, {"setup", cfg.label()}, {"config", io::to_json(cfg)},
+                   {"feature_size", Extractor::feature_size}, {"threads", pool.size()}, {"final", to_json(fin)},
+                   {"masked_first_seed", masked}, {"seeds", seeds}, {"markdown_row", row},
+                   {"curve", {{"steps", curve.steps}, {"progress_mean", curve.mean}, {"progress_std", curve.sd}}}};
+    io::write_file_atomic(fs::path(cfg.out) / "report.json", report.dump(2) + "\n");
+    io::write_file_atomic(fs::path(cfg.out) / "report.md", md);
+    print("final: " + std::string(row) + "\nwrote " + cfg.out + "/{report.json, report.md, progress.png, top_view.png, seed_*/log.jsonl, seed_*/checkpoint.bin}\n");
+    return report;
+}
+
+}  // namespace nav_run
