@@ -5,8 +5,10 @@
 // and dcol = dY W. "eigen" is parallax's previous path (Eigen GEBP, panels across the same pool).
 // OpenBLAS picks its kernels at load time, so bench/gemm/run.sh runs this twice: as the environment
 // sets it (OPENBLAS_CORETYPE=Haswell, AVX2) and with its CPU detection free (AVX-512, the bar).
-// One-thread rows use the thread's CPU clock, which other jobs on a shared machine do not inflate;
-// two-thread rows can only use the wall clock. Usage: gemm_bench [runs] [name filter]
+// The main columns are GFLOP per CPU-second of each working thread (the thread's clock for one
+// thread, the process clock / 2 for two), which other jobs on a shared machine do not inflate; the
+// wall columns are the fastest wall-clock sample, the honest 2-thread speed when the machine is free.
+// Usage: gemm_bench [runs] [name filter]
 #include "bench.hpp"
 
 #include "parallax/core/gemm.hpp"
@@ -18,6 +20,7 @@ extern "C" char* openblas_get_corename(void);
 #endif
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -35,35 +38,39 @@ struct Case {
     std::size_t m, n, k;
 };
 
-double thread_cpu_seconds()
+enum class Clock { thread_cpu, process_cpu, wall };
+
+double now(Clock clock)
 {
+    if (clock == Clock::wall) return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
     timespec t{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    clock_gettime(clock == Clock::thread_cpu ? CLOCK_THREAD_CPUTIME_ID : CLOCK_PROCESS_CPUTIME_ID, &t);
     return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
-// Median seconds per call of f: repeated until one sample lasts ~min_seconds / runs, so short
-// products are timed over many calls. One thread: the calling thread's CPU clock; else wall time.
+// Seconds per call of f, from samples of `reps` calls each lasting ~min_seconds / samples. On a CPU
+// clock, the median of `runs` samples. On the wall clock, which a machine shared with other jobs
+// only ever slows down, the fastest of 3 x runs samples: the estimate of the unshared time.
 template <class F>
-double median_per_call(bool cpu_clock, int runs, double min_seconds, F&& f)
+double seconds_per_call(Clock clock, int runs, double min_seconds, F&& f)
 {
-    if (!cpu_clock) return bench::median_seconds_per_call(runs, min_seconds, f);
+    const int samples = clock == Clock::wall ? 3 * runs : runs;
     f();
     int reps = 1;
     for (;;) {
-        const double a = thread_cpu_seconds();
+        const double a = now(clock);
         for (int i = 0; i < reps; ++i) f();
-        if (thread_cpu_seconds() - a >= min_seconds / runs || reps > (1 << 20)) break;
+        if (now(clock) - a >= min_seconds / samples || reps > (1 << 20)) break;
         reps *= 2;
     }
     std::vector<double> t;
-    for (int r = 0; r < runs; ++r) {
-        const double a = thread_cpu_seconds();
+    for (int r = 0; r < samples; ++r) {
+        const double a = now(clock);
         for (int i = 0; i < reps; ++i) f();
-        t.push_back((thread_cpu_seconds() - a) / reps);
+        t.push_back((now(clock) - a) / reps);
     }
     std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
+    return clock == Clock::wall ? t.front() : t[t.size() / 2];
 }
 
 }  // namespace
@@ -73,8 +80,9 @@ int main(int argc, char** argv)
     const int runs = argc > 1 ? std::max(1, std::atoi(argv[1])) : 7;
     const char* filter = argc > 2 ? argv[2] : "";
     bench::print_machine("gemm: C(MxN) = op(A) op(B), float32, row-major; N = no transpose, T = transposed");
-    std::printf("# parallax fast path: %s; 1-thread rows on the thread CPU clock, 2-thread rows on the wall clock; median of %d\n",
-                parallax::gemm_has_fast_path<float> ? "packed xsimd kernel" : "none (Eigen GEBP)", runs);
+    std::printf("# parallax fast path: %s. GFLOP/s per thread-CPU-second, median of %d (1 thread: the thread's clock; 2 threads:\n"
+                "# the process clock / 2); wall: GFLOP/s on the wall clock, fastest of %d\n",
+                parallax::gemm_has_fast_path<float> ? "packed xsimd kernel" : "none (Eigen GEBP)", runs, 3 * runs);
 #if PARALLAX_HAVE_OPENBLAS
     std::printf("# OpenBLAS core: %s (OPENBLAS_CORETYPE=%s)\n", openblas_get_corename(),
                 std::getenv("OPENBLAS_CORETYPE") ? std::getenv("OPENBLAS_CORETYPE") : "unset");
@@ -108,7 +116,8 @@ int main(int argc, char** argv)
         {"conv3 dcol 2048x224->1008", N, N, 2048, 1008, 224},
         {"conv4 dcol 512x448->2016", N, N, 512, 2016, 448},
     };
-    std::printf("%-28s %2s %3s %9s %9s %9s %7s %7s\n", "case", "op", "thr", "parallax", "eigen", "openblas", "px/eig", "px/blas");
+    std::printf("%-28s %2s %3s %9s %9s %9s %7s %7s %9s %9s\n", "case", "op", "thr", "parallax", "eigen", "openblas", "px/eig", "px/blas",
+                "wall:px", "wall:blas");
     parallax::Rng rng(1);
     for (const auto& c : cases) {
         if (!std::strstr(c.name, filter)) continue;
@@ -139,22 +148,30 @@ int main(int argc, char** argv)
         const char op[3] = {c.ta == N ? 'N' : 'T', c.tb == N ? 'N' : 'T', 0};
         for (std::size_t threads : {1u, 2u}) {
             parallax::ThreadPool pool(threads);
-            const bool cpu = threads == 1;
-            const double t_px = median_per_call(cpu, runs, 0.3, [&] { run_px(&pool); });
-            const double t_eigen = median_per_call(cpu, runs, 0.3, [&] {
+            // CPU seconds per thread: the work each core does, which sharing the machine does not
+            // inflate. Idle waits in the pool cost none; OpenBLAS's spinning workers do count.
+            const Clock cpu = threads == 1 ? Clock::thread_cpu : Clock::process_cpu;
+            const double per = double(threads);
+            auto px = [&] { run_px(&pool); };
+            auto eigen = [&] {
                 parallax::detail::gemm_eigen(c.ta, c.tb, c.m, c.n, c.k, 1.f, a.data(), lda, b.data(), ldb, 0.f, y.data(), c.n, &pool);
-            });
-            double t_blas = NAN;
+            };
+            const double t_px = seconds_per_call(cpu, runs, 0.3, px) / per, w_px = seconds_per_call(Clock::wall, runs, 0.3, px);
+            const double t_eigen = seconds_per_call(cpu, runs, 0.3, eigen) / per;
+            double t_blas = NAN, w_blas = NAN;
 #if PARALLAX_HAVE_OPENBLAS
             openblas_set_num_threads(int(threads));
-            t_blas = median_per_call(cpu, runs, 0.3, [&] {
+            auto blas = [&] {
                 cblas_sgemm(CblasRowMajor, c.ta == N ? CblasNoTrans : CblasTrans, c.tb == N ? CblasNoTrans : CblasTrans, int(c.m),
                             int(c.n), int(c.k), 1.f, a.data(), int(lda), b.data(), int(ldb), 0.f, y.data(), int(c.n));
-            });
+            };
+            t_blas = seconds_per_call(cpu, runs, 0.3, blas) / per;
+            w_blas = seconds_per_call(Clock::wall, runs, 0.3, blas);
             openblas_set_num_threads(1);  // its idle workers spin for a while and would take the next rows' cores
 #endif
-            const double g_px = flop / t_px * 1e-9, g_e = flop / t_eigen * 1e-9, g_b = flop / t_blas * 1e-9;
-            std::printf("%-28s %2s %3zu %9.1f %9.1f %9.1f %7.2f %7.2f\n", c.name, op, threads, g_px, g_e, g_b, g_px / g_e, g_px / g_b);
+            auto g = [&](double t) { return flop / t * 1e-9; };
+            std::printf("%-28s %2s %3zu %9.1f %9.1f %9.1f %7.2f %7.2f %9.1f %9.1f\n", c.name, op, threads, g(t_px), g(t_eigen), g(t_blas),
+                        t_eigen / t_px, t_blas / t_px, g(w_px), g(w_blas));
             std::fflush(stdout);
         }
     }

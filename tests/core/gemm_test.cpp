@@ -116,7 +116,7 @@ TEST_CASE_TEMPLATE("gemm: products that cross the K, N and thread blocks, with a
     struct Shape {
         std::size_t m, n, k;
     };
-    // K past one K block (256 floats, 128 doubles), N past one B block (512 columns), and products
+    // K past one K block (384 floats, 192 doubles), N past one B block (336 to 320 columns), and products
     // big enough to fan out, split along M (M >= N) and along N.
     const Shape shapes[] = {{13, 530, 300}, {257, 33, 257}, {150, 130, 60}, {40, 700, 50}, {9, 1000, 600}, {1, 2000, 600}};
     std::uint64_t seed = 100;

@@ -129,8 +129,9 @@ struct Blocking {
     static constexpr std::size_t mr = 6;
     static constexpr std::size_t nv = wide_file ? 4 : 2;
     static constexpr std::size_t nr = nv * lanes;
-    // K block: an MR x KC sliver of A (6 KiB of floats) stays in L1 while the kernel sweeps the B block.
-    static constexpr std::size_t kc = 1024 / sizeof(T);
+    // K block: an MR x KC sliver of A (9 KiB) stays in L1 while the kernel sweeps the B block; 384
+    // floats keep the Swin widths (96, 192, 384) in one block, so C is loaded and stored once.
+    static constexpr std::size_t kc = 1536 / sizeof(T);
     // B block (KC x NB, packed) in L2: 512 KiB, half of a Zen 4/5 or Sapphire Rapids core's L2.
     static constexpr std::size_t b_block_bytes = std::size_t{512} << 10;
     static constexpr std::size_t alignment = std::max<std::size_t>(64, batch<T>::arch_type::alignment());
@@ -187,6 +188,64 @@ PARALLAX_INLINE batch<T> fma(const batch<T>& x, const batch<T>& y, const batch<T
     }
 #endif
     return xsimd::fma(x, y, z);
+}
+
+#if XSIMD_WITH_AVX2
+// Lane i of the mask is all ones for i < n (maskload/maskstore read the sign bits).
+template <class T>
+PARALLAX_INLINE __m256i avx_mask(std::size_t n)
+{
+    if constexpr (std::is_same_v<T, float>) {
+        const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        return _mm256_cmpgt_epi32(_mm256_set1_epi32(int(n)), lane);
+    } else {
+        const __m256i lane = _mm256_setr_epi64x(0, 1, 2, 3);
+        return _mm256_cmpgt_epi64(_mm256_set1_epi64x(static_cast<long long>(n)), lane);
+    }
+}
+#endif
+
+// The first n < lanes entries at p (the rest of the register zero), and their store back: masked
+// moves on AVX-512 and AVX2 (xsimd 8.1 has none), a register-sized buffer elsewhere.
+template <class T>
+PARALLAX_INLINE batch<T> load_partial(const T* p, std::size_t n)
+{
+#if XSIMD_WITH_AVX512F
+    if constexpr (std::is_base_of_v<xsimd::avx512f, xsimd::default_arch>) {
+        if constexpr (std::is_same_v<T, float>) return _mm512_maskz_loadu_ps(__mmask16((1u << n) - 1), p);
+        else return _mm512_maskz_loadu_pd(__mmask8((1u << n) - 1), p);
+    }
+#endif
+#if XSIMD_WITH_AVX2
+    if constexpr (std::is_base_of_v<xsimd::avx2, xsimd::default_arch>) {
+        if constexpr (std::is_same_v<T, float>) return _mm256_maskload_ps(p, avx_mask<T>(n));
+        else return _mm256_maskload_pd(p, avx_mask<T>(n));
+    }
+#endif
+    alignas(Blocking<T>::alignment) T buf[batch<T>::size] = {};
+    for (std::size_t i = 0; i < n; ++i) buf[i] = p[i];
+    return batch<T>::load_aligned(buf);
+}
+template <class T>
+PARALLAX_INLINE void store_partial(T* p, std::size_t n, const batch<T>& x)
+{
+#if XSIMD_WITH_AVX512F
+    if constexpr (std::is_base_of_v<xsimd::avx512f, xsimd::default_arch>) {
+        if constexpr (std::is_same_v<T, float>) _mm512_mask_storeu_ps(p, __mmask16((1u << n) - 1), x);
+        else _mm512_mask_storeu_pd(p, __mmask8((1u << n) - 1), x);
+        return;
+    }
+#endif
+#if XSIMD_WITH_AVX2
+    if constexpr (std::is_base_of_v<xsimd::avx2, xsimd::default_arch>) {
+        if constexpr (std::is_same_v<T, float>) _mm256_maskstore_ps(p, avx_mask<T>(n), x);
+        else _mm256_maskstore_pd(p, avx_mask<T>(n), x);
+        return;
+    }
+#endif
+    alignas(Blocking<T>::alignment) T buf[batch<T>::size];
+    x.store_aligned(buf);
+    for (std::size_t i = 0; i < n; ++i) p[i] = buf[i];
 }
 
 template <std::size_t N, class F>
@@ -257,8 +316,9 @@ void pack_b(Trans tb, const T* B, std::size_t ldb, std::size_t j0, std::size_t n
                 T* d = dst + k * width;
                 if (cols == nr) unroll<Blocking<T>::nv>([&](auto v) { batch<T>::load_unaligned(src + v * lanes).store_aligned(d + v * lanes); });
                 else {
-                    std::copy_n(src, cols, d);
-                    std::fill(d + cols, d + width, T(0));
+                    std::size_t c = 0;
+                    for (; c + lanes <= cols; c += lanes) batch<T>::load_unaligned(src + c).store_aligned(d + c);
+                    if (c < cols) load_partial(src + c, cols - c).store_aligned(d + c);  // zero-fills the padding
                 }
             }
         } else {
@@ -309,23 +369,24 @@ void pack_a_transposed(const T* A, std::size_t lda, std::size_t i0, std::size_t 
             for (std::size_t r = 0; r < mr; ++r) dst[r] = r < rows ? src[r] : T(0);
 }
 
-// Where the micro-kernel reads op(A)[r, k]: MR row pointers with unit k stride (A as stored), or a
-// packed sliver (stride MR in k).
-template <class T, bool Packed>
+// Where the micro-kernel reads op(A)[r, k]: MR row pointers with unit k stride (A as stored), or
+// consecutive rows at a k stride (A transposed as stored, stride lda; or a packed sliver, stride MR).
+template <class T, bool Strided>
 struct ASliver {
     const T* row[Blocking<T>::mr];
+    std::size_t k_stride;
     PARALLAX_INLINE T at(std::size_t r, std::size_t k) const
     {
-        if constexpr (Packed) return row[0][k * Blocking<T>::mr + r];
+        if constexpr (Strided) return row[0][k * k_stride + r];
         else return row[r][k];
     }
 };
 
 // C[0 : rows, 0 : cols] (row stride ldc) = alpha * sliver(A) * panel(B) + beta * C, NV registers wide.
-// C is read only when beta != 0. Edge columns go through a register-sized buffer with the same vector
-// arithmetic, so an element's bits do not depend on where the tile edges fall.
-template <class T, std::size_t NV, bool Packed>
-PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Packed>& a, const T* PARALLAX_RESTRICT b, T* c,
+// C is read only when beta != 0. A ragged last register takes the same vector arithmetic through a
+// partial load and store, so an element's bits do not depend on where the tile edges fall.
+template <class T, std::size_t NV, bool Strided>
+PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided>& a, const T* PARALLAX_RESTRICT b, T* c,
                                   std::size_t ldc, std::size_t rows, std::size_t cols, T alpha, T beta)
 {
     using V = batch<T>;
@@ -353,11 +414,10 @@ PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Packed>& a, c
         }
     }
     const V va(alpha), vb(beta);
-    auto finish = [&](V x, const T* old) {
+    auto finish = [&](V x, const V& old) {
         if (alpha != T(1)) x = x * va;
         if (beta == T(0)) return x;
-        const V o = V::load_unaligned(old);
-        return beta == T(1) ? x + o : fma<T>(vb, o, x);
+        return beta == T(1) ? x + old : fma<T>(vb, old, x);
     };
     const std::size_t full = cols / lanes, tail = cols % lanes;
 #pragma GCC unroll 8
@@ -366,27 +426,23 @@ PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Packed>& a, c
         T* cr = c + r * ldc;
 #pragma GCC unroll 8
         for (std::size_t v = 0; v < NV; ++v) {
-            if (v < full) finish(acc[r][v], cr + v * lanes).store_unaligned(cr + v * lanes);
-            else if (v == full && tail) {
-                alignas(Blocking<T>::alignment) T buf[lanes] = {};
-                if (beta != T(0)) std::copy_n(cr + v * lanes, tail, buf);
-                finish(acc[r][v], buf).store_aligned(buf);
-                std::copy_n(buf, tail, cr + v * lanes);
-            }
+            T* p = cr + v * lanes;
+            if (v < full) finish(acc[r][v], beta == T(0) ? V(T(0)) : V::load_unaligned(p)).store_unaligned(p);
+            else if (v == full && tail) store_partial(p, tail, finish(acc[r][v], beta == T(0) ? V(T(0)) : load_partial(p, tail)));
         }
     }
 }
 
 // The narrowest kernel that covers `cols` columns: whole registers only, so an edge of 8 floats
 // costs one register row, not NR.
-template <class T, bool Packed>
-PARALLAX_INLINE void micro_kernel_edge(std::size_t kc, const ASliver<T, Packed>& a, const T* b, T* c, std::size_t ldc,
+template <class T, bool Strided>
+PARALLAX_INLINE void micro_kernel_edge(std::size_t kc, const ASliver<T, Strided>& a, const T* b, T* c, std::size_t ldc,
                                        std::size_t rows, std::size_t cols, T alpha, T beta)
 {
     constexpr std::size_t lanes = Blocking<T>::lanes;
     const std::size_t nv = (cols + lanes - 1) / lanes;
     unroll<Blocking<T>::nv>([&](auto v) {
-        if (v + 1 == nv) micro_kernel<T, decltype(v)::value + 1, Packed>(kc, a, b, c, ldc, rows, cols, alpha, beta);
+        if (v + 1 == nv) micro_kernel<T, decltype(v)::value + 1, Strided>(kc, a, b, c, ldc, rows, cols, alpha, beta);
     });
 }
 
@@ -421,14 +477,21 @@ void gemm_stripe(Trans ta, Trans tb, std::size_t m0, std::size_t m1, std::size_t
                     }
                 };
                 if (ta == Trans::no) {
-                    ASliver<T, false> s;
+                    ASliver<T, false> s{};
                     // Rows past the edge read row 0 again: valid memory, results never stored.
                     for (std::size_t r = 0; r < mr; ++r) s.row[r] = A + (r < rows ? i + r : i) * lda + k0;
                     sweep(s);
+                } else if (rows == mr && nb <= 2 * nr) {
+                    // Read in place: a packed copy would serve only one or two panels.
+                    ASliver<T, true> s{};
+                    s.row[0] = A + k0 * lda + i;
+                    s.k_stride = lda;
+                    sweep(s);
                 } else {
                     pack_a_transposed(A, lda, i, rows, k0, kc, pa);
-                    ASliver<T, true> s;
-                    for (std::size_t r = 0; r < mr; ++r) s.row[r] = pa;
+                    ASliver<T, true> s{};
+                    s.row[0] = pa;
+                    s.k_stride = mr;
                     sweep(s);
                 }
             }
