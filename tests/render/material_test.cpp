@@ -48,3 +48,34 @@ TEST_CASE("Material: value noise stays between its colours, varies, and is conti
     other.seed = 8;
     CHECK(other.albedo({1.3f, 2.7f, 0.f}, up) != m.albedo({1.3f, 2.7f, 0.f}, up));
 }
+
+TEST_CASE("fractal_noise_span: the SIMD kernel matches the scalar reference lane by lane")
+{
+    // Points spread over +-300 cells (outdoor ground), mixed seeds, octave counts and footprints.
+    constexpr std::size_t n = 203, cap = 208 + 16;
+    float s[cap] = {}, t[cap] = {}, oct[cap] = {}, scale[cap] = {}, fp2[cap] = {}, simd[cap] = {}, ref[cap] = {};
+    std::uint32_t seed[cap] = {};
+    for (std::size_t i = 0; i < n; ++i) {
+        s[i] = -300.f + 2.9557f * float(i);
+        t[i] = 41.3f - 0.731f * float(i * 7 % 113);
+        seed[i] = std::uint32_t(i) * 2654435761u;
+        oct[i] = float(1 + i % 4);
+        scale[i] = 0.25f + 0.5f * float(i % 5);
+        fp2[i] = 0.01f * float(i % 50);  // from all octaves kept to octave 0 only
+    }
+    for (std::size_t i = n; i < cap; ++i) oct[i] = scale[i] = 1.f;
+    detail::fractal_noise_span<xsimd::default_arch>(s, t, seed, oct, scale, fp2, simd, n);
+    detail::fractal_noise_span<xsimd::unavailable>(s, t, seed, oct, scale, fp2, ref, n);
+    int kept_some = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        CHECK(simd[i] == doctest::Approx(ref[i]).epsilon(1e-5));
+        // The reference is the one albedo uses: the fractal sum written out here for two octaves.
+        if (oct[i] == 2.f && scale[i] * 0.5f >= fp2[i]) {
+            ++kept_some;
+            const float two = (detail::value_noise(s[i], t[i], seed[i]) +
+                               0.5f * detail::value_noise(2.f * s[i], 2.f * t[i], seed[i] + 0x9E3779B9u)) / 1.5f;
+            CHECK(ref[i] == doctest::Approx(two).epsilon(1e-5));
+        }
+    }
+    CHECK(kept_some > 10);
+}

@@ -293,3 +293,53 @@ TEST_CASE("render: occlusion culling skips hidden objects and nothing else")
     for (std::size_t i = 0; i < peeking.depth.size(); ++i) red += peeking.depth[i] > 8.5f && peeking.depth[i] < 9.5f;
     CHECK(red > 4);  // the far box sticks out beside the near one and is drawn
 }
+
+TEST_CASE("render: span shading (SIMD noise, per-triangle constants) matches shade_sample per pixel")
+{
+    // Every texture kind, smooth and flat normals, a two-sided plane, sky, and noise near and far.
+    Scene s;
+    s.add(make_plane(60.f, 60.f, 3), Material::noise({0.9f, 0.8f, 0.7f}, {0.2f, 0.25f, 0.3f}, 1.5f, 3, 5));
+    s.add(make_sphere(1.f, 24, 48).translate({6.f, 1.5f, 1.5f}), Material::noise({0.3f, 0.8f, 0.3f}, {0.1f, 0.3f, 0.1f}, 0.4f, 2, 9));
+    s.add(make_cylinder(0.5f, 3.f, 32).translate({5.f, -1.6f, 0.f}), Material::checker({0.8f, 0.1f, 0.1f}, {0.3f, 0.f, 0.f}, 0.3f));
+    Material two = Material::noise({1.f, 1.f, 1.f}, {0.f, 0.f, 0.f}, 0.7f, 2, 3);
+    two.two_sided = true;
+    Eigen::Affine3f up = Eigen::Affine3f::Identity();
+    up.translate(Eigen::Vector3f(9.f, 3.f, 1.5f));
+    up.rotate(Eigen::AngleAxisf(1.2f, Eigen::Vector3f::UnitY()));
+    s.add(make_plane(2.f, 2.f).transform(up), two);
+    s.add(make_box({0.6f, 0.6f, 0.6f}).translate({4.f, 0.5f, 0.f}), Material::solid({0.5f, 0.5f, 0.9f}));
+    for (int trial = 0; trial < 2; ++trial) {
+        Camera cam = Camera::from_hfov(trial ? 61 : 96, trial ? 37 : 64, 91.f);  // odd sizes: partial spans
+        cam.look_at({0.f, 0.f, 1.5f}, {10.f, 0.f, 1.2f + float(trial)});
+        RenderTarget t, scalar;
+        render(s, cam, t);
+        detail::render_frame<xsimd::unavailable>(s, cam, scalar, {});
+        const auto& k = cam.intrinsics;
+        int off = 0, sky = 0;
+        for (int y = 0; y < k.height; ++y)
+            for (int x = 0; x < k.width; ++x) {
+                const std::size_t i = std::size_t(y * k.width + x);
+                const Eigen::Vector3f ray = cam.rotation * Eigen::Vector3f((float(x) - k.cx) / k.fx, (float(y) - k.cy) / k.fy, 1.f);
+                const std::uint32_t id = t.raster.triangle[i];
+                Eigen::Vector3f ref;
+                if (id == Scene::no_triangle) {
+                    ++sky;
+                    ref = detail::sky_colour(s.lighting, ray);
+                    CHECK(t.depth[i] == inf);
+                } else {
+                    const float z = 1.f / t.raster.inv_depth[i];
+                    CHECK(t.depth[i] == z);
+                    ref = detail::shade_sample(s, id, cam.position + z * ray, ray, z / k.fx);
+                }
+                int worst = 0;
+                for (int c = 0; c < 3; ++c) {
+                    worst = std::max(worst, std::abs(int(t.rgb[3 * i + c]) - int(detail::to_byte(ref[c]))));
+                    worst = std::max(worst, std::abs(int(t.rgb[3 * i + c]) - int(scalar.rgb[3 * i + c])));
+                }
+                off += worst > 1;  // rounding only, except where an octave's cut-off falls on the sample
+            }
+        INFO("trial " << trial << ": " << off << " pixels off by more than one level");
+        CHECK(sky > 0);
+        CHECK(off <= k.width * k.height / 500);
+    }
+}

@@ -9,9 +9,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <xsimd/xsimd.hpp>
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 namespace parallax::render {
 
@@ -43,6 +46,74 @@ inline float value_noise(float x, float y, std::uint32_t seed) noexcept
     const float c = lattice_value(kx ^ ky1), d = lattice_value(kx1 ^ ky1);
     const float ab = a + tx * (b - a);
     return ab + ty * ((c + tx * (d - c)) - ab);
+}
+// Fractal sum in [0, 1) at (s, t) in cells: octave o (cell scale / 2^o, amplitude 1 / 2^o) is kept
+// while o < octaves and its cell spans at least two footprints (Nyquist; octave 0 always).
+inline float fractal_noise(float s, float t, std::uint32_t seed, int octaves, float scale, float footprint) noexcept
+{
+    float sum = 0.f, amplitude = 1.f, total = 0.f;
+    float cell = scale;
+    for (int o = 0; o < octaves && (o == 0 || cell >= 2.f * footprint); ++o, cell *= 0.5f) {
+        sum += amplitude * value_noise(s, t, seed + std::uint32_t(o) * 0x9E3779B9u);
+        total += amplitude;
+        amplitude *= 0.5f;
+        s *= 2.f;
+        t *= 2.f;
+    }
+    return sum / total;
+}
+
+// fractal_noise over n points at once, one point per SIMD lane (Arch = xsimd::unavailable: the
+// scalar reference above). The arrays are (n rounded up to 16): lanes past n are computed and ignored.
+// two_footprint is 2 x footprint, octaves an integer as float.
+template <class Arch>
+inline void fractal_noise_span(const float* s, const float* t, const std::uint32_t* seed, const float* octaves,
+                               const float* scale, const float* two_footprint, float* out, std::size_t n) noexcept
+{
+    if constexpr (std::is_same_v<Arch, xsimd::unavailable>) {
+        for (std::size_t i = 0; i < n; ++i)
+            out[i] = fractal_noise(s[i], t[i], seed[i], int(octaves[i]), scale[i], 0.5f * two_footprint[i]);
+    } else {
+        using B = xsimd::batch<float, Arch>;
+        using U = xsimd::batch<std::uint32_t, Arch>;
+        using I = xsimd::batch<std::int32_t, Arch>;
+        static_assert(B::size <= 16, "parallax::render::fractal_noise_span: batches wider than 16 lanes overrun the padding");
+        const auto lattice = [](U h) {
+            h = (h ^ (h >> 15)) * U(0x2C1B3C6Du);
+            h ^= h >> 12;
+            return xsimd::to_float(xsimd::bitwise_cast<I>(h >> 8)) * B(0x1.0p-24f);  // h >> 8 < 2^24: exact
+        };
+        const B zero(0.f), half(0.5f), two(2.f), three(3.f);
+        for (std::size_t i = 0; i < n; i += B::size) {
+            B x = B::load_unaligned(s + i), y = B::load_unaligned(t + i);
+            const U sd = U::load_unaligned(seed + i);
+            const B oct = B::load_unaligned(octaves + i), fp2 = B::load_unaligned(two_footprint + i);
+            B cell = B::load_unaligned(scale + i), sum = zero, total = zero, amplitude(1.f);
+            for (int o = 0;; ++o) {
+                auto keep = B(float(o)) < oct;
+                if (o > 0) keep = keep & (cell >= fp2);
+                if (xsimd::none(keep)) break;  // octaves are kept as a prefix: none later either
+                const B fx = xsimd::floor(x), fy = xsimd::floor(y);
+                B tx = x - fx, ty = y - fy;
+                tx = tx * tx * (three - two * tx);
+                ty = ty * ty * (three - two * ty);
+                const U ix = xsimd::bitwise_cast<U>(xsimd::to_int(fx)), iy = xsimd::bitwise_cast<U>(xsimd::to_int(fy));
+                const U so = sd + U(std::uint32_t(o) * 0x9E3779B9u);
+                const U kx = ix * U(0x8DA6B343u), kx1 = kx + U(0x8DA6B343u);
+                const U ky = (iy * U(0xD8163841u)) ^ so, ky1 = ((iy + U(1u)) * U(0xD8163841u)) ^ so;
+                const B a = lattice(kx ^ ky), b = lattice(kx1 ^ ky), c = lattice(kx ^ ky1), d = lattice(kx1 ^ ky1);
+                const B ab = a + tx * (b - a);
+                const B v = ab + ty * ((c + tx * (d - c)) - ab);
+                sum = xsimd::select(keep, sum + amplitude * v, sum);
+                total = xsimd::select(keep, total + amplitude, total);
+                amplitude *= half;
+                x *= two;
+                y *= two;
+                cell *= half;
+            }
+            (sum / total).store_unaligned(out + i);
+        }
+    }
 }
 }  // namespace detail
 
@@ -83,16 +154,7 @@ struct Material {
             const auto parity = (std::int64_t(std::floor(s)) + std::int64_t(std::floor(t))) & 1;
             return parity ? colour2 : colour;
         }
-        float sum = 0.f, amplitude = 1.f, total = 0.f;
-        float cell = scale;
-        for (int o = 0; o < octaves && (o == 0 || cell >= 2.f * footprint); ++o, cell *= 0.5f) {
-            sum += amplitude * detail::value_noise(s, t, seed + std::uint32_t(o) * 0x9E3779B9u);
-            total += amplitude;
-            amplitude *= 0.5f;
-            s *= 2.f;
-            t *= 2.f;
-        }
-        const float w = sum / total;
+        const float w = detail::fractal_noise(s, t, seed, octaves, scale, footprint);
         return colour2 + w * (colour - colour2);
     }
 };

@@ -20,6 +20,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <type_traits>
@@ -300,10 +301,167 @@ inline Eigen::Vector3f shade_sample(const Scene& scene, std::uint32_t id, const 
 
 inline std::uint8_t to_byte(float c) noexcept { return std::uint8_t(std::clamp(c, 0.f, 1.f) * 255.f + 0.5f); }
 
-}  // namespace detail
+// Up to span_samples samples of one raster row, shaded as a batch. Every sample's colour is
+// base + w delta (linear RGB, lighting folded in), w being the noise value (0 for solid, checker
+// and sky), so the noise of all the span's noise samples runs as one SIMD kernel.
+inline constexpr std::size_t span_samples = 64;
+struct ShadedSpan {
+    static constexpr std::size_t cap = span_samples + 16;  // padded to whole batches of up to 16 lanes
+    alignas(64) float z[cap];                             // depth along the optical axis, +inf = sky
+    alignas(64) float r[cap], g[cap], b[cap];             // shaded linear colour
+    alignas(64) float px[cap], py[cap], pz[cap];          // world point (garbage for sky)
+    // The noise samples, compacted: where they go, the kernel's inputs and output, and delta.
+    alignas(64) float ns[cap], nt[cap], noct[cap], nscale[cap], nfp2[cap], nw[cap];
+    alignas(64) float ndr[cap], ndg[cap], ndb[cap];
+    alignas(64) std::uint32_t nseed[cap], ndst[cap];
+    alignas(64) std::int32_t qr[cap], qg[cap], qb[cap];  // colour as bytes (to_bytes)
+};
 
-// Renders `scene` seen by `camera` into `target` (resized to the camera's resolution if needed).
-inline void render(const Scene& scene, const Camera& camera, RenderTarget& target, const RenderOptions& options = {})
+// What shading needs of the frame: camera, rays and the texture footprint.
+struct ShadeFrame {
+    Eigen::Vector3f eye;
+    Eigen::Matrix3f rotation;  // world from camera
+    Eigen::Vector3f step;      // world ray change per raster column (unit depth)
+    float cx, cy, fx, fy;      // raster intrinsics
+    float inv_f;               // metres per output pixel at unit depth
+};
+
+// Shades raster samples (x0 .. x0 + n - 1, y) into `out` (n <= span_samples); the same results as
+// shade_sample per sample, up to rounding (lighting is folded into the colours before the blend).
+template <class Arch>
+inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuffers& buf, int y, int x0, int n,
+                       ShadedSpan& out) noexcept
+{
+    const std::size_t row = std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
+    const float* PARALLAX_RESTRICT iz = buf.inv_depth.data() + row;
+    const std::uint32_t* PARALLAX_RESTRICT ids = buf.triangle.data() + row;
+    for (int i = 0; i < n; ++i) out.z[i] = 1.f / iz[i];  // 1 / 0 = +inf: sky
+    const Eigen::Vector3f ray0 = f.rotation * Eigen::Vector3f((float(x0) - f.cx) / f.fx, (float(y) - f.cy) / f.fy, 1.f);
+    {  // world points eye + z ray, ray = ray0 + i step: plain loops the compiler vectorizes
+        const float ex = f.eye.x(), ey = f.eye.y(), ez = f.eye.z(), rx = ray0.x(), ry = ray0.y(), rz = ray0.z();
+        const float sx = f.step.x(), sy = f.step.y(), sz = f.step.z();
+        for (int i = 0; i < n; ++i) {
+            const float fi = float(i), z = out.z[i];
+            out.px[i] = ex + z * (rx + fi * sx);
+            out.py[i] = ey + z * (ry + fi * sy);
+            out.pz[i] = ez + z * (rz + fi * sz);
+        }
+    }
+    const Lighting& light = scene.lighting;
+    const auto& triangles = scene.triangles();
+    const auto& materials = scene.materials();
+    const auto& positions = scene.positions();
+    const auto& normals = scene.normals();
+    // Per-triangle constants, reused while the row stays on one triangle (most neighbours do).
+    std::uint32_t last = Scene::no_triangle;
+    const Scene::Triangle* tri = nullptr;
+    const Material* mat = nullptr;
+    bool per_sample = false;  // smooth or two-sided: the normal (and so lighting) varies per sample
+    const float* axis_s = out.px;
+    const float* axis_t = out.py;
+    float inv_scale = 1.f;
+    Eigen::Vector3f lit1, lit2, delta;  // colour and colour2 under this triangle's light, their difference
+    auto light_normal = [&](const Eigen::Vector3f& nrm) {
+        const float ax = std::abs(nrm.x()), ay = std::abs(nrm.y()), az = std::abs(nrm.z());
+        if (az >= ax && az >= ay) axis_s = out.px, axis_t = out.py;
+        else if (ay >= ax) axis_s = out.px, axis_t = out.pz;
+        else axis_s = out.py, axis_t = out.pz;
+        const Eigen::Vector3f lit = light.ambient + std::max(0.f, nrm.dot(light.sun_direction)) * light.sun_colour;
+        lit1 = mat->colour.cwiseProduct(lit);
+        lit2 = mat->colour2.cwiseProduct(lit);
+        delta = lit1 - lit2;
+    };
+    std::size_t nn = 0;
+    for (int i = 0; i < n; ++i) {
+        const std::uint32_t id = ids[i];
+        if (id == Scene::no_triangle) {
+            const Eigen::Vector3f c = sky_colour(light, ray0 + float(i) * f.step);
+            out.r[i] = c.x(), out.g[i] = c.y(), out.b[i] = c.z();
+            continue;
+        }
+        if (id != last) {
+            last = id;
+            tri = &triangles[id];
+            mat = &materials[tri->material];
+            per_sample = tri->smooth || mat->two_sided;
+            inv_scale = 1.f / mat->scale;
+            if (!per_sample) light_normal(tri->normal);
+        }
+        if (per_sample) {
+            Eigen::Vector3f nrm = tri->normal;
+            if (tri->smooth) {
+                const Eigen::Vector3f ep = Eigen::Vector3f(out.px[i], out.py[i], out.pz[i]) - positions[tri->v[0]];
+                const float b1 = std::clamp(tri->g1.dot(ep), 0.f, 1.f);
+                const float b2 = std::clamp(tri->g2.dot(ep), 0.f, 1.f - b1);
+                nrm = ((1.f - b1 - b2) * normals[tri->v[0]] + b1 * normals[tri->v[1]] + b2 * normals[tri->v[2]]).normalized();
+            }
+            if (mat->two_sided && nrm.dot(ray0 + float(i) * f.step) > 0.f) nrm = -nrm;
+            light_normal(nrm);
+        }
+        const Eigen::Vector3f* c = &lit1;
+        if (mat->texture == Texture::checker) {
+            const float s = axis_s[i] * inv_scale, t = axis_t[i] * inv_scale;
+            if ((std::int64_t(std::floor(s)) + std::int64_t(std::floor(t))) & 1) c = &lit2;
+        } else if (mat->texture == Texture::noise) {
+            c = &lit2;
+            out.ns[nn] = axis_s[i] * inv_scale;
+            out.nt[nn] = axis_t[i] * inv_scale;
+            out.nseed[nn] = mat->seed;
+            out.noct[nn] = float(mat->octaves);
+            out.nscale[nn] = mat->scale;
+            out.nfp2[nn] = 2.f * (out.z[i] * f.inv_f);
+            out.ndr[nn] = delta.x(), out.ndg[nn] = delta.y(), out.ndb[nn] = delta.z();
+            out.ndst[nn] = std::uint32_t(i);
+            ++nn;
+        }
+        out.r[i] = c->x(), out.g[i] = c->y(), out.b[i] = c->z();
+    }
+    if (nn == 0) return;
+    for (std::size_t k = nn; k < ((nn + 15) & ~std::size_t(15)); ++k) {  // defined values in the padding lanes
+        out.ns[k] = out.nt[k] = out.nfp2[k] = 0.f;
+        out.noct[k] = out.nscale[k] = 1.f;
+        out.nseed[k] = 0;
+    }
+    fractal_noise_span<Arch>(out.ns, out.nt, out.nseed, out.noct, out.nscale, out.nfp2, out.nw, nn);
+    for (std::size_t k = 0; k < nn; ++k) {
+        const std::uint32_t i = out.ndst[k];
+        const float w = out.nw[k];
+        out.r[i] += w * out.ndr[k];
+        out.g[i] += w * out.ndg[k];
+        out.b[i] += w * out.ndb[k];
+    }
+}
+
+// The span's colours as RGB8 (to_byte per channel), interleaved into px.
+template <class Arch>
+inline void to_bytes(ShadedSpan& sp, int n, std::uint8_t* PARALLAX_RESTRICT px) noexcept
+{
+    if constexpr (std::is_same_v<Arch, xsimd::unavailable>) {
+        for (int i = 0; i < n; ++i, px += 3) {
+            px[0] = to_byte(sp.r[i]);
+            px[1] = to_byte(sp.g[i]);
+            px[2] = to_byte(sp.b[i]);
+        }
+    } else {
+        using B = xsimd::batch<float, Arch>;
+        const B zero(0.f), one(1.f), full(255.f), half(0.5f);
+        auto q = [&](const float* c, std::int32_t* out, std::size_t i) {
+            B v = B::load_aligned(c + i);
+            v = xsimd::select(v > zero, v, zero);  // select, not min/max, as in raster_triangle
+            v = xsimd::select(v < one, v, one);
+            xsimd::to_int(xsimd::fma(v, full, half)).store_aligned(out + i);
+        };
+        for (std::size_t i = 0; i < std::size_t(n); i += B::size) q(sp.r, sp.qr, i), q(sp.g, sp.qg, i), q(sp.b, sp.qb, i);
+        for (int i = 0; i < n; ++i, px += 3) {
+            px[0] = std::uint8_t(sp.qr[i]);
+            px[1] = std::uint8_t(sp.qg[i]);
+            px[2] = std::uint8_t(sp.qb[i]);
+        }
+    }
+}
+
+template <class Arch>
+inline void render_frame(const Scene& scene, const Camera& camera, RenderTarget& target, const RenderOptions& options)
 {
     const Intrinsics& k = camera.intrinsics;
     target.resize(k.width, k.height);
@@ -311,65 +469,45 @@ inline void render(const Scene& scene, const Camera& camera, RenderTarget& targe
     // Sample (i, j) of pixel (x, y) sits at (x - 1/4 + i/2, y - 1/4 + j/2): raster pixel X = 2u + 1/2.
     Intrinsics rk = k;
     if (ss == 2) rk = {2 * k.width, 2 * k.height, 2.f * k.fx, 2.f * k.fy, 2.f * k.cx + 0.5f, 2.f * k.cy + 0.5f};
-    detail::RasterBuffers& buf = target.raster;
-    detail::rasterize(scene, camera, rk, buf);
+    RasterBuffers& buf = target.raster;
+    rasterize<Arch>(scene, camera, rk, buf);
 
-    const Eigen::Matrix3f& r = camera.rotation;
-    const Eigen::Vector3f eye = camera.position;
-    const float inf = std::numeric_limits<float>::infinity();
-    const float inv_f = 1.f / k.fx;  // metres per output pixel at unit depth: the texture footprint
-    if (ss == 1) {  // the RL path: one sample per pixel, the ray stepped along the row
-        const Eigen::Vector3f step = r.col(0) / rk.fx;
-        for (int y = 0; y < k.height; ++y) {
-            Eigen::Vector3f ray = r * Eigen::Vector3f(-rk.cx / rk.fx, (float(y) - rk.cy) / rk.fy, 1.f);
-            const std::size_t row = std::size_t(y) * std::size_t(k.width);
-            for (int x = 0; x < k.width; ++x, ray += step) {
-                const std::size_t s = row + std::size_t(x);
-                const std::uint32_t id = buf.triangle[s];
-                Eigen::Vector3f colour;
-                if (id == Scene::no_triangle) {
-                    colour = detail::sky_colour(scene.lighting, ray);
-                    target.depth[s] = inf;
-                } else {
-                    const float z = 1.f / buf.inv_depth[s];
-                    target.depth[s] = z;
-                    colour = detail::shade_sample(scene, id, eye + z * ray, ray, z * inv_f);
-                }
-                std::uint8_t* px = target.rgb.data() + 3 * s;
-                px[0] = detail::to_byte(colour.x());
-                px[1] = detail::to_byte(colour.y());
-                px[2] = detail::to_byte(colour.z());
+    const ShadeFrame f{camera.position, camera.rotation, Eigen::Vector3f(camera.rotation.col(0) / rk.fx), rk.cx, rk.cy, rk.fx,
+                       rk.fy, 1.f / k.fx};  // the footprint is per output pixel
+    ShadedSpan span[2]{};  // zeroed once, so the padding lanes SIMD reads past n hold numbers
+    const int chunk = int(span_samples) / ss;  // output pixels per span
+    for (int y = 0; y < k.height; ++y)
+        for (int x0 = 0; x0 < k.width; x0 += chunk) {
+            const int n = std::min(chunk, k.width - x0);
+            const std::size_t o = std::size_t(y) * std::size_t(k.width) + std::size_t(x0);
+            std::uint8_t* px = target.rgb.data() + 3 * o;
+            if (ss == 1) {  // the RL path: one sample per pixel
+                ShadedSpan& sp = span[0];
+                shade_span<Arch>(scene, f, buf, y, x0, n, sp);
+                std::copy(sp.z, sp.z + n, target.depth.data() + o);
+                to_bytes<Arch>(sp, n, px);
+                continue;
+            }
+            shade_span<Arch>(scene, f, buf, 2 * y, 2 * x0, 2 * n, span[0]);
+            shade_span<Arch>(scene, f, buf, 2 * y + 1, 2 * x0, 2 * n, span[1]);
+            const ShadedSpan &a = span[0], &b = span[1];
+            for (int i = 0; i < n; ++i, px += 3) {
+                const int s0 = 2 * i, s1 = 2 * i + 1;
+                // Colours are the mean of the four samples, depth the nearest (+inf only if all are sky).
+                px[0] = to_byte(0.25f * ((a.r[s0] + a.r[s1]) + (b.r[s0] + b.r[s1])));
+                px[1] = to_byte(0.25f * ((a.g[s0] + a.g[s1]) + (b.g[s0] + b.g[s1])));
+                px[2] = to_byte(0.25f * ((a.b[s0] + a.b[s1]) + (b.b[s0] + b.b[s1])));
+                target.depth[o + std::size_t(i)] = std::min(std::min(a.z[s0], a.z[s1]), std::min(b.z[s0], b.z[s1]));
             }
         }
-        return;
-    }
-    const float weight = 1.f / float(ss * ss);
-    for (int y = 0; y < k.height; ++y)
-        for (int x = 0; x < k.width; ++x) {
-            Eigen::Vector3f colour = Eigen::Vector3f::Zero();
-            float nearest = inf;
-            for (int j = 0; j < ss; ++j)
-                for (int i = 0; i < ss; ++i) {
-                    const int X = ss * x + i, Y = ss * y + j;
-                    const std::size_t s = std::size_t(Y) * std::size_t(rk.width) + std::size_t(X);
-                    // World direction of the sample's ray, scaled to unit depth.
-                    const Eigen::Vector3f ray = r * Eigen::Vector3f((float(X) - rk.cx) / rk.fx, (float(Y) - rk.cy) / rk.fy, 1.f);
-                    const std::uint32_t id = buf.triangle[s];
-                    if (id == Scene::no_triangle) {
-                        colour += detail::sky_colour(scene.lighting, ray);
-                        continue;
-                    }
-                    const float z = 1.f / buf.inv_depth[s];
-                    nearest = std::min(nearest, z);
-                    colour += detail::shade_sample(scene, id, eye + z * ray, ray, z * inv_f);
-                }
-            colour *= weight;
-            std::uint8_t* px = target.rgb.data() + (std::size_t(y) * std::size_t(k.width) + std::size_t(x)) * 3;
-            px[0] = detail::to_byte(colour.x());
-            px[1] = detail::to_byte(colour.y());
-            px[2] = detail::to_byte(colour.z());
-            target.depth[std::size_t(y) * std::size_t(k.width) + std::size_t(x)] = nearest;
-        }
+}
+
+}  // namespace detail
+
+// Renders `scene` seen by `camera` into `target` (resized to the camera's resolution if needed).
+inline void render(const Scene& scene, const Camera& camera, RenderTarget& target, const RenderOptions& options = {})
+{
+    detail::render_frame<xsimd::default_arch>(scene, camera, target, options);
 }
 
 }  // namespace parallax::render
