@@ -3,11 +3,16 @@
 //
 // PyTorch runs in the same program through bench/attention/attention_torch.py (Debian's
 // /usr/bin/python3 with python3-torch), in its fastest configuration here: OpenBLAS CPU detection
-// free, malloc without trimming, passive OpenMP waits. Usage: attention_bench [threads] [runs]
+// free, malloc without trimming, passive OpenMP waits. With one thread both sides are timed on the
+// thread CPU clock (fair on a loaded machine), otherwise on the wall clock.
+// Usage: attention_bench [threads] [runs]
 #include "bench.hpp"
 
 #include "parallax/layers/window_attention.hpp"
 
+#include <time.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -15,6 +20,27 @@
 #include <vector>
 
 using namespace parallax;
+
+static bool use_cpu_clock = true;
+static double now()
+{
+    timespec ts{};
+    clock_gettime(use_cpu_clock ? CLOCK_THREAD_CPUTIME_ID : CLOCK_MONOTONIC, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+template <class F>
+double median_seconds(int runs, F&& f)
+{
+    f();
+    std::vector<double> t;
+    for (int i = 0; i < runs; ++i) {
+        const double a = now();
+        f();
+        t.push_back(now() - a);
+    }
+    std::sort(t.begin(), t.end());
+    return t[t.size() / 2];
+}
 
 struct Row {
     std::string name;
@@ -84,15 +110,15 @@ Row run(const char* name, std::size_t batch, ThreadPool& pool, int runs, std::st
     r.flop = double(batch) * (2 * L_ * C * 3 * C + 4 * L_ * N * C + 2 * L_ * C * C);
     // Check against the naive loop before timing.
     std::vector<float> ref;
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = now();
     naive_forward(layer, x, ref);
-    r.naive = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.naive = now() - t0;
     layer.forward(x, y, cache, ctx);
     double err = 0;
     for (std::size_t i = 0; i < y.size(); ++i) err = std::max(err, double(std::abs(y[i] - ref[i])));
     if (err > 1e-3) std::printf("%s: parallax disagrees with the naive loop (max error %g)\n", name, err);
-    r.fwd = bench::median_seconds(runs, [&] { layer.forward(x, y, cache, ctx); });
-    r.fwdbwd = bench::median_seconds(runs, [&] {
+    r.fwd = median_seconds(runs, [&] { layer.forward(x, y, cache, ctx); });
+    r.fwdbwd = median_seconds(runs, [&] {
         layer.forward(x, y, cache, ctx);
         layer.backward(x, y, dy, dx, cache, ctx);
     });
@@ -106,8 +132,10 @@ int main(int argc, char** argv)
 {
     const std::size_t threads = argc > 1 ? std::stoul(argv[1]) : 1;
     const int runs = argc > 2 ? std::stoi(argv[2]) : 5;
+    use_cpu_clock = threads == 1;
     bench::print_machine("attention: Swin (shifted) window attention incl. qkv and proj, float32");
-    std::printf("# threads: %zu, median of %d runs; naive = one run of scalar loops, forward only\n", threads, runs);
+    std::printf("# threads: %zu, median of %d runs on the %s; naive = one run of scalar loops, forward only\n", threads, runs,
+                use_cpu_clock ? "thread CPU clock" : "wall clock");
     ThreadPool pool(threads);
     std::string torch_input;
     std::vector<Row> rows;

@@ -2,7 +2,8 @@
 """PyTorch baseline for bench/attention: the thesis code's WindowAttention (timm-style Swin) per stage shape.
 
 Reads lines "name H W C heads window shift batch" on stdin, prints "name fwd_seconds fwdbwd_seconds"
-(median of runs). Run with /usr/bin/python3 (Debian's python3-torch)."""
+(median of runs; thread CPU time with one thread, wall time otherwise). Run with /usr/bin/python3
+(Debian's python3-torch)."""
 import sys, time, statistics
 import torch
 import torch.nn as nn
@@ -66,18 +67,25 @@ def make_mask(H, W, ws, shift):
     return m.masked_fill(m != 0, -100.0).masked_fill(m == 0, 0.0)
 
 
+clock = time.perf_counter
+
+
 def median(runs, f):
     f()
     t = []
     for _ in range(runs):
-        a = time.perf_counter()
+        a = clock()
         f()
-        t.append(time.perf_counter() - a)
+        t.append(clock() - a)
     return statistics.median(t)
 
 
 def main():
-    torch.set_num_threads(int(sys.argv[1]) if len(sys.argv) > 1 else 1)
+    global clock
+    threads = int(sys.argv[1]) if len(sys.argv) > 1 else 1
+    torch.set_num_threads(threads)
+    if threads == 1:
+        clock = time.thread_time
     runs = int(sys.argv[2]) if len(sys.argv) > 2 else 5
     for line in sys.stdin:
         if not line.strip():

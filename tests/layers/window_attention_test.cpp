@@ -15,6 +15,7 @@ using namespace parallax;
 using Shifted = WindowAttentionLayer<Shape<8, 8, 4>, 2, 4, 2, double>;
 using Plain = WindowAttentionLayer<Shape<4, 8, 4>, 2, 4, 0, double>;
 using Clamped = WindowAttentionLayer<Shape<4, 4, 6>, 3, 8, 4, double>;   // min(H, W) <= window: window 4, no shift
+using Shifted9 = WindowAttentionLayer<Shape<12, 12, 4>, 1, 4, 2, double>;  // 3 x 3 windows: inner, edge and corner masks
 
 TEST_CASE("WindowAttention: shapes and the clamp rule")
 {
@@ -112,6 +113,7 @@ TEST_CASE("WindowAttention: forward matches a naive loop")
     check_forward<Shifted>(1);
     check_forward<Plain>(2);
     check_forward<Clamped>(3);
+    check_forward<Shifted9>(6);
 }
 
 TEST_CASE("WindowAttention: gradients match finite differences")

@@ -1,26 +1,25 @@
 // parallax/layers/window_attention.hpp: (shifted) window multi-head self-attention of Swin (Liu et al. 2021, Eq. 4).
 //
-// Input and output are token maps Shape<H, W, C>. qkv and proj are per-token Linears, and a cyclic
-// shift plus window partition is only a permutation of tokens, so both Linears run as one GEMM over
-// every token of the batch, and the permutation lives in an index table: window w's token n is
-// token `window_token[w * N + n]` of the unshifted map. Per window and head, softmax(q k^T * d^-1/2
-// + relative-position bias + shift mask) v runs on N x N tiles (N = window^2) held on the stack.
-// The shift mask is -100 between tokens of different regions, as the thesis code (SPEC §1.1).
+// Input and output are token maps Shape<H, W, C>. qkv and proj are per-token Linears over every token
+// of the batch (one GEMM each); the cyclic shift and window partition are a permutation of tokens,
+// an index table (`window_token[w * N + n]`). Per window and head, softmax(q k^T d^-1/2 + bias + mask) v
+// runs fused on padded tiles (detail/window_attention_kernels.hpp: xsimd tile products, vectorised
+// exp), with bias + mask precombined per mask class; the mask is -100 across regions (SPEC §1.1).
 // Window clamp: if min(H, W) <= window, the window becomes min(H, W) and the shift 0.
 //   WindowAttention<3, 8, 4>::bind<Shape<32, 32, 96>> attn;   // 3 heads, window 8, shift 4
+//   attn.forward(x, y, cache, ctx);
 #pragma once
 
-#include "parallax/core/gemm.hpp"
+#include "parallax/core/kernels.hpp"
 #include "parallax/layers/concepts.hpp"
+#include "parallax/layers/detail/window_attention_kernels.hpp"
 #include "parallax/layers/linear.hpp"
 
-#include <Eigen/Core>
-
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <vector>
 
 namespace parallax {
 
@@ -62,13 +61,19 @@ struct WindowAttentionLayer {
     LinearLayer<Shape<tokens, channels>, channels, true, T> proj;         // (C, C)
     Param<Shape<table_size, Heads>, T> relative_position_bias_table;      // ((2w-1)^2, heads)
 
+    using tiles = detail::TileLayout<T, window_tokens, head_dim>;  // padded per-(window, head) tiles
+    static constexpr std::size_t padded_tokens = tiles::np;
+    static constexpr std::size_t mask_classes = shift == 0 ? 1 : 4;       // inner, last column, last row, corner
+
     struct Cache {
         Tensor<Shape<tokens, 3 * channels>, T> qkv;     // per token [q | k | v]
         Tensor<Shape<tokens, channels>, T> attended;    // softmax(...) v, per token, before proj
-        Tensor<Shape<windows, Heads, window_tokens, window_tokens>, T> probs;  // softmax rows per window and head
+        Tensor<Shape<windows, Heads, window_tokens, padded_tokens>, T> probs;  // softmax rows per window and head (padding 0)
         Tensor<Shape<tokens, channels>, T> dattended;
         Tensor<Shape<tokens, 3 * channels>, T> dqkv;
-        Tensor<Shape<tokens, channels>, T> dx_proj;     // unused input-grad slot of proj's backward
+        Tensor<Shape<mask_classes, Heads, window_tokens, padded_tokens>, T> bias;  // bias + mask, -inf on padding (batch 1)
+        Tensor<Shape<12 * tiles::tile>, T> scratch;     // one set of tiles per thread chunk (batch = chunks)
+        Tensor<Shape<Heads, window_tokens, padded_tokens>, T> dbias;  // per-chunk sums of dS (batch = chunks)
     };
 
     // Window w, in-window token n -> token index in the unshifted map (torch.roll by -shift, then partition).
@@ -130,9 +135,11 @@ struct WindowAttentionLayer {
         typename decltype(qkv)::Cache none;
         qkv.forward(x_tokens, cache.qkv, none, ctx);
 
-        const auto bias = dense_bias();
-        parallel_for(ctx.pool, batch * windows, [&](std::size_t begin, std::size_t end) {
-            for (std::size_t bw = begin; bw < end; ++bw) attend_window(bw / windows, bw % windows, bias, cache);
+        build_bias(cache.bias);
+        const std::size_t items = batch * windows, chunks = chunk_count(ctx.pool, items);
+        cache.scratch.resize(chunks);
+        kernels::for_chunks(ctx.pool, items, chunks, [&](std::size_t c, std::size_t begin, std::size_t end) {
+            for (std::size_t bw = begin; bw < end; ++bw) attend_window(bw / windows, bw % windows, cache, cache.scratch.sample(c));
         });
 
         y.resize(batch);
@@ -144,6 +151,8 @@ struct WindowAttentionLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& cache, Context& ctx)
     {
+        PARALLAX_ASSERT(cache.probs.batch() == x.batch(),
+                        "parallax::WindowAttention: backward needs the cache of a forward on the same batch");
         const std::size_t batch = x.batch();
         cache.dattended.resize(batch);
         cache.dqkv.resize(batch);
@@ -152,19 +161,22 @@ struct WindowAttentionLayer {
         proj.backward(cache.attended, cache.attended, dy_tokens, cache.dattended, none, ctx);
 
         // Bias-table gradients are summed per thread chunk, then reduced in chunk order (deterministic).
-        const std::size_t chunks = ctx.pool ? std::min(ctx.pool->size(), batch * windows) : 1;
-        std::vector<std::vector<double>> dbias(chunks, std::vector<double>(Heads * window_tokens * window_tokens, 0.0));
-        parallel_for(ctx.pool, chunks, [&](std::size_t c0, std::size_t c1) {
-            for (std::size_t c = c0; c < c1; ++c) {
-                const std::size_t begin = c * batch * windows / chunks, end = (c + 1) * batch * windows / chunks;
-                for (std::size_t bw = begin; bw < end; ++bw) attend_window_backward(bw / windows, bw % windows, cache, dbias[c]);
-            }
+        const std::size_t items = batch * windows, chunks = chunk_count(ctx.pool, items);
+        cache.scratch.resize(chunks);
+        cache.dbias.resize(chunks);
+        cache.dbias.zero();
+        kernels::for_chunks(ctx.pool, items, chunks, [&](std::size_t c, std::size_t begin, std::size_t end) {
+            for (std::size_t bw = begin; bw < end; ++bw)
+                attend_window_backward(bw / windows, bw % windows, cache, cache.scratch.sample(c), cache.dbias.sample(c));
         });
         T* table_grad = relative_position_bias_table.grad.data();
-        for (const auto& part : dbias)
-            for (std::size_t h = 0; h < Heads; ++h)
-                for (std::size_t ij = 0; ij < window_tokens * window_tokens; ++ij)
-                    table_grad[bias_index[ij] * Heads + h] += T(part[h * window_tokens * window_tokens + ij]);
+        for (std::size_t c = 0; c < chunks; ++c)
+            for (std::size_t h = 0; h < Heads; ++h) {
+                const T* part = cache.dbias.sample(c) + h * window_tokens * padded_tokens;
+                for (std::size_t i = 0; i < window_tokens; ++i)
+                    for (std::size_t j = 0; j < window_tokens; ++j)
+                        table_grad[bias_index[i * window_tokens + j] * Heads + h] += part[i * padded_tokens + j];
+            }
 
         dx.resize(batch);
         auto dx_tokens = Tensor<Shape<tokens, channels>, T>::view(dx.data(), batch);
@@ -182,107 +194,98 @@ struct WindowAttentionLayer {
     }
 
 private:
-    using TileNN = Eigen::Matrix<T, int(window_tokens), int(window_tokens), Eigen::RowMajor>;
-    using TileND = Eigen::Matrix<T, int(window_tokens), int(head_dim), Eigen::RowMajor>;
-    using Bias = std::vector<T>;  // (heads, N, N): the table expanded once per call
-
-    Bias dense_bias() const
+    static constexpr std::size_t window_cols = width / window, window_rows = height / window;
+    static std::size_t chunk_count(const ThreadPool* pool, std::size_t items) noexcept
     {
-        Bias b(Heads * window_tokens * window_tokens);
+        return std::max<std::size_t>(1, std::min(pool ? pool->size() : 1, items));
+    }
+    // With a shift, only the last window row and column see the wrap-around regions, so every
+    // window shares its mask with one of four: (0, 0), (0, last), (last, 0), (last, last).
+    static std::size_t mask_class(std::size_t w) noexcept
+    {
+        if constexpr (shift == 0) return 0;
+        else return (w / window_cols == window_rows - 1 ? 2 : 0) + (w % window_cols == window_cols - 1 ? 1 : 0);
+    }
+    static constexpr std::size_t class_window(std::size_t cls) noexcept
+    {
+        return (cls & 2 ? (window_rows - 1) * window_cols : 0) + (cls & 1 ? window_cols - 1 : 0);
+    }
+
+    // (class, head, i, j): table[bias_index] + mask (-100 across regions, SPEC §1.1), -inf on padding.
+    void build_bias(Tensor<Shape<mask_classes, Heads, window_tokens, padded_tokens>, T>& bias) const
+    {
+        bias.resize(1);
         const T* table = relative_position_bias_table.data();
-        for (std::size_t h = 0; h < Heads; ++h)
-            for (std::size_t ij = 0; ij < window_tokens * window_tokens; ++ij)
-                b[h * window_tokens * window_tokens + ij] = table[bias_index[ij] * Heads + h];
-        return b;
-    }
-
-    static T mask(std::size_t w, std::size_t i, std::size_t j) noexcept
-    {
-        if constexpr (shift == 0) return T(0);
-        else return region[w * window_tokens + i] == region[w * window_tokens + j] ? T(0) : T(-100);
-    }
-
-    // Gathers head h of q, k or v (part 0, 1, 2) of window w into a tile.
-    static void gather(const T* qkv_sample, std::size_t w, std::size_t h, std::size_t part, TileND& tile) noexcept
-    {
-        for (std::size_t n = 0; n < window_tokens; ++n) {
-            const T* src = qkv_sample + std::size_t(window_token[w * window_tokens + n]) * 3 * channels + part * channels + h * head_dim;
-            for (std::size_t d = 0; d < head_dim; ++d) tile(Eigen::Index(n), Eigen::Index(d)) = src[d];
+        T* out = bias.data();
+        for (std::size_t cls = 0; cls < mask_classes; ++cls) {
+            const std::uint8_t* lab = region.data() + class_window(cls) * window_tokens;
+            for (std::size_t h = 0; h < Heads; ++h)
+                for (std::size_t i = 0; i < window_tokens; ++i, out += padded_tokens)
+                    for (std::size_t j = 0; j < padded_tokens; ++j) {
+                        if (j >= window_tokens) out[j] = -std::numeric_limits<T>::infinity();
+                        else out[j] = table[bias_index[i * window_tokens + j] * Heads + h] + (shift > 0 && lab[i] != lab[j] ? T(-100) : T(0));
+                    }
         }
     }
 
-    void attend_window(std::size_t b, std::size_t w, const Bias& bias, Cache& cache) const
+    void attend_window(std::size_t b, std::size_t w, Cache& cache, T* scratch) const
     {
+        constexpr std::size_t N = window_tokens, D = head_dim, np = tiles::np, dp = tiles::dp;
         const T scale = T(1) / std::sqrt(T(head_dim));
         const T* qkv_sample = cache.qkv.sample(b);
         T* out = cache.attended.sample(b);
-        TileND q, k, v, o;
+        T *q = scratch, *kt = q + tiles::tile, *v = kt + tiles::tile, *o = v + tiles::tile;
+        const std::uint32_t* tok = window_token.data() + w * N;
+        const T* bias = cache.bias.data() + mask_class(w) * Heads * N * np;
+        std::array<const T*, N> rows;  // the window's tokens in the qkv map
+        for (std::size_t n = 0; n < N; ++n) rows[n] = qkv_sample + std::size_t(tok[n]) * 3 * channels;
         for (std::size_t h = 0; h < Heads; ++h) {
-            gather(qkv_sample, w, h, 0, q);
-            gather(qkv_sample, w, h, 1, k);
-            gather(qkv_sample, w, h, 2, v);
-            Eigen::Map<TileNN> p(cache.probs.sample(b) + (w * Heads + h) * window_tokens * window_tokens);
-            p.noalias() = (q * scale) * k.transpose();
-            const T* bh = bias.data() + h * window_tokens * window_tokens;
-            for (std::size_t i = 0; i < window_tokens; ++i) {
-                T* row = p.data() + i * window_tokens;
-                T mx = -std::numeric_limits<T>::infinity();
-                for (std::size_t j = 0; j < window_tokens; ++j) {
-                    row[j] += bh[i * window_tokens + j] + mask(w, i, j);
-                    mx = std::max(mx, row[j]);
-                }
-                T sum = 0;
-                for (std::size_t j = 0; j < window_tokens; ++j) sum += (row[j] = std::exp(row[j] - mx));
-                const T inv = T(1) / sum;
-                for (std::size_t j = 0; j < window_tokens; ++j) row[j] *= inv;
+            // Row copies of q and v vectorise; only k is transposed (key j's features down column j).
+            for (std::size_t n = 0; n < N; ++n) {
+                const T* src = rows[n] + h * D;
+                for (std::size_t e = 0; e < D; ++e) q[n * dp + e] = src[e] * scale;
+                for (std::size_t e = 0; e < D; ++e) v[n * dp + e] = src[2 * channels + e];
             }
-            o.noalias() = p * v;
-            for (std::size_t n = 0; n < window_tokens; ++n) {
-                T* dst = out + std::size_t(window_token[w * window_tokens + n]) * channels + h * head_dim;
-                for (std::size_t d = 0; d < head_dim; ++d) dst[d] = o(Eigen::Index(n), Eigen::Index(d));
+            for (std::size_t n = 0; n < N; ++n)
+                for (std::size_t e = 0; e < D; ++e) kt[e * np + n] = rows[n][channels + h * D + e];
+            T* p = cache.probs.sample(b) + (w * Heads + h) * N * np;
+            detail::attention_forward<T, N, D>(q, kt, v, bias + h * N * np, p, o);
+            for (std::size_t n = 0; n < N; ++n) {
+                T* dst = out + std::size_t(tok[n]) * channels + h * D;
+                for (std::size_t e = 0; e < D; ++e) dst[e] = o[n * dp + e];
             }
         }
     }
 
-    void attend_window_backward(std::size_t b, std::size_t w, Cache& cache, std::vector<double>& dbias) const
+    void attend_window_backward(std::size_t b, std::size_t w, Cache& cache, T* scratch, T* dbias) const
     {
+        constexpr std::size_t N = window_tokens, D = head_dim, np = tiles::np, dp = tiles::dp, ts = tiles::tile;
         const T scale = T(1) / std::sqrt(T(head_dim));
         const T* qkv_sample = cache.qkv.sample(b);
-        const T* dout = cache.dattended.sample(b);
+        const T* dout_sample = cache.dattended.sample(b);
         T* dqkv = cache.dqkv.sample(b);
-        TileND q, k, v, d_o, dq, dk, dv;
-        TileNN dp;
+        // Tiles 0-3 are the forward's; each tile keeps one layout, so its padding stays zero.
+        T *q = scratch + 4 * ts, *k = q + ts, *vt = k + ts, *dout = vt + ts, *ds = dout + ts, *dq = ds + ts, *dk = dq + ts, *dv = dk + ts;
+        const std::uint32_t* tok = window_token.data() + w * N;
+        std::array<const T*, N> rows;
+        for (std::size_t n = 0; n < N; ++n) rows[n] = qkv_sample + std::size_t(tok[n]) * 3 * channels;
         for (std::size_t h = 0; h < Heads; ++h) {
-            gather(qkv_sample, w, h, 0, q);
-            gather(qkv_sample, w, h, 1, k);
-            gather(qkv_sample, w, h, 2, v);
-            for (std::size_t n = 0; n < window_tokens; ++n) {
-                const T* src = dout + std::size_t(window_token[w * window_tokens + n]) * channels + h * head_dim;
-                for (std::size_t d = 0; d < head_dim; ++d) d_o(Eigen::Index(n), Eigen::Index(d)) = src[d];
+            for (std::size_t n = 0; n < N; ++n) {
+                const T* src = rows[n] + h * D;
+                const T* g = dout_sample + std::size_t(tok[n]) * channels + h * D;
+                for (std::size_t e = 0; e < D; ++e) q[n * dp + e] = src[e] * scale;
+                for (std::size_t e = 0; e < D; ++e) k[n * dp + e] = src[channels + e];
+                for (std::size_t e = 0; e < D; ++e) dout[n * dp + e] = g[e];
             }
-            Eigen::Map<const TileNN> p(cache.probs.sample(b) + (w * Heads + h) * window_tokens * window_tokens);
-            dv.noalias() = p.transpose() * d_o;
-            dp.noalias() = d_o * v.transpose();
-            // Softmax backward: ds_ij = p_ij (dp_ij - sum_k p_ik dp_ik); ds is also d(bias).
-            double* db = dbias.data() + h * window_tokens * window_tokens;
-            for (std::size_t i = 0; i < window_tokens; ++i) {
-                T dot = 0;
-                for (std::size_t j = 0; j < window_tokens; ++j) dot += p(Eigen::Index(i), Eigen::Index(j)) * dp(Eigen::Index(i), Eigen::Index(j));
-                for (std::size_t j = 0; j < window_tokens; ++j) {
-                    T& s = dp(Eigen::Index(i), Eigen::Index(j));
-                    s = p(Eigen::Index(i), Eigen::Index(j)) * (s - dot);
-                    db[i * window_tokens + j] += double(s);
-                }
-            }
-            dq.noalias() = (dp * k) * scale;
-            dk.noalias() = (dp.transpose() * q) * scale;
-            for (std::size_t n = 0; n < window_tokens; ++n) {
-                T* dst = dqkv + std::size_t(window_token[w * window_tokens + n]) * 3 * channels + h * head_dim;
-                for (std::size_t d = 0; d < head_dim; ++d) {
-                    dst[d] = dq(Eigen::Index(n), Eigen::Index(d));
-                    dst[channels + d] = dk(Eigen::Index(n), Eigen::Index(d));
-                    dst[2 * channels + d] = dv(Eigen::Index(n), Eigen::Index(d));
-                }
+            for (std::size_t n = 0; n < N; ++n)
+                for (std::size_t e = 0; e < D; ++e) vt[e * np + n] = rows[n][2 * channels + h * D + e];
+            const T* p = cache.probs.sample(b) + (w * Heads + h) * N * np;
+            detail::attention_backward<T, N, D>(q, k, vt, p, dout, ds, dbias + h * N * np, dq, dk, dv);
+            for (std::size_t n = 0; n < N; ++n) {
+                T* dst = dqkv + std::size_t(tok[n]) * 3 * channels + h * D;
+                for (std::size_t e = 0; e < D; ++e) dst[e] = dq[n * dp + e] * scale;
+                for (std::size_t e = 0; e < D; ++e) dst[channels + e] = dk[n * dp + e];
+                for (std::size_t e = 0; e < D; ++e) dst[2 * channels + e] = dv[n * dp + e];
             }
         }
     }
