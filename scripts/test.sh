@@ -161,7 +161,7 @@ record consumers "$p" "$f" $((SECONDS - t0))
 # ---------------------------------------------------------------------------------------------
 section "summary (logs in $logs)"
 printf '%s\n' "${summary[@]}"
-warn() { [[ -f "$logs/$1" ]] && grep -c 'warning:' "$logs/$1" || echo 0; }
+warn() { if [[ -f "$logs/$1" ]]; then grep -c 'warning:' "$logs/$1"; else echo 0; fi; }
 echo "compiler warnings: $(warn cmake_gcc_build.log) (GCC build), $(warn meson_build.log) (Clang build); PARALLAX_WERROR=1 makes them errors"
 echo "total time $((SECONDS - t_start)) s"
 echo "$total_pass passed, $total_fail failed"
