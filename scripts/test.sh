@@ -27,6 +27,9 @@ budget="${PARALLAX_ONE_TU_BUDGET_S:-120}"
 # Warnings are counted and printed in the summary; PARALLAX_WERROR=1 makes them errors (the
 # tree is meant to stay -Wall -Wextra clean with both compilers, but one compiler-specific warning
 # must not hide every test result).
+# Benches are not tests: CI (CI=true) skips building them to stay inside its time budget;
+# PARALLAX_BUILD_BENCH=ON|OFF overrides either way.
+if [[ "${CI:-}" == true ]]; then bench="${PARALLAX_BUILD_BENCH:-OFF}"; else bench="${PARALLAX_BUILD_BENCH:-ON}"; fi
 if [[ "${PARALLAX_WERROR:-0}" == 1 ]]; then werror_cmake=ON; werror_meson=true; else werror_cmake=OFF; werror_meson=false; fi
 for arg in "$@"; do
     case "$arg" in
@@ -77,7 +80,7 @@ t0=$SECONDS; p=0; f=0; note=""
 gcc_dir="$root/cmake-gcc"
 if logged cmake_gcc_configure cmake -S . -B "$gcc_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
         -DCMAKE_CXX_COMPILER="$gxx" -DPARALLAX_WERROR="$werror_cmake" -DPARALLAX_BUILD_TESTS=ON \
-        -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH=ON; then
+        -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH="$bench"; then
     # -k 0: build everything that can be built, so one broken test does not hide the others.
     if logged cmake_gcc_build ninja -C "$gcc_dir" -j "$jobs" -k 0; then
         p=$((p + 1))
