@@ -6,7 +6,7 @@
 # Stages (each is counted; a build or setup that fails counts as one failed test):
 #   static      umbrella up to date (scripts/gen_umbrella.py --check), inline specifiers
 #               (scripts/check_inline.py and its self-test)
-#   cmake-gcc   GCC 12, -Wall -Wextra -Werror: tests, examples, benches built; ctest runs the
+#   cmake-gcc   GCC 12, -Wall -Wextra: tests, examples (and benches outside CI) built; ctest runs the
 #               doctest programs, the compile-fail cases and one self-containment check per header
 #   meson-clang Clang 14 through Meson (warning_level=2): the same tests, compile-fail
 #               cases and header checks, so every test is built by both compilers
