@@ -7,6 +7,7 @@
 //   static_assert(std::is_same_v<Net::out_shape, parallax::Shape<10>>);
 #pragma once
 
+#include "parallax/core/check.hpp"
 #include "parallax/layers/concepts.hpp"
 
 #include <string>
@@ -106,9 +107,11 @@ private:
     {
         if constexpr (I + 1 == depth) {
             std::get<I>(layers).forward(x, y, std::get<I>(cache.layers), ctx);
+            if (ctx.check_finite) check_finite(y, "parallax::Sequential: layer " + std::to_string(I));
         } else {
             auto& out = std::get<I>(cache.outputs);
             std::get<I>(layers).forward(x, out, std::get<I>(cache.layers), ctx);
+            if (ctx.check_finite) check_finite(out, "parallax::Sequential: layer " + std::to_string(I));
             forward_from<I + 1>(out, y, cache, ctx);
         }
     }
