@@ -456,8 +456,11 @@ void gemm_stripe(Trans ta, Trans tb, std::size_t m0, std::size_t m1, std::size_t
     // Equal K blocks (300 -> 150 + 150, not 256 + 44). They depend on K alone: same sums on any split.
     const std::size_t k_blocks = (K + Bl::kc - 1) / Bl::kc, kc_max = (K + k_blocks - 1) / k_blocks;
     const std::size_t nb_max = std::min((n1 - n0 + nr - 1) / nr * nr, std::max(nr, Bl::b_block_bytes / sizeof(T) / kc_max / nr * nr));
-    T* pb = scratch_b<T>().reserve(nb_max * kc_max);
-    T* pa = ta == Trans::yes ? scratch_a<T>().reserve(mr * kc_max) : nullptr;
+    // Each thread's buffers take their largest possible size at its first product, whatever the
+    // shape: which thread runs which stripe is decided at run time, so growing to the current
+    // shape would allocate whenever a thread first meets a larger one (no steady state).
+    T* pb = scratch_b<T>().reserve(std::max(nb_max * kc_max, nr * Bl::kc + Bl::b_block_bytes / sizeof(T)));
+    T* pa = ta == Trans::yes ? scratch_a<T>().reserve(mr * Bl::kc) : nullptr;
     for (std::size_t k0 = 0; k0 < K; k0 += kc_max) {
         const std::size_t kc = std::min(kc_max, K - k0);
         const T b_eff = k0 == 0 ? beta : T(1);  // later K blocks add to what the first one wrote
