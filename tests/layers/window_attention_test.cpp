@@ -148,3 +148,40 @@ TEST_CASE("WindowAttention: save/load round trip")
     b.forward(x, yb, c, ctx);
     for (std::size_t i = 0; i < ya.size(); ++i) CHECK(ya[i] == yb[i]);
 }
+
+// Head dim 2 in float leaves padding in every head row on SIMD targets (the copy-to-tile path); its
+// forward and backward must match the double layer (whole-register rows) with the same weights.
+TEST_CASE("WindowAttention: padded head rows (float, head dim 2) match the double layer")
+{
+    using F = WindowAttentionLayer<Shape<8, 8, 4>, 2, 4, 2, float>;
+    Rng rng(7);
+    Shifted d;
+    d.init(rng);
+    fill_normal(d.relative_position_bias_table.value, rng, 0.0, 0.5);
+    fill_normal(d.qkv.weight.value, rng, 0.0, 0.5);
+    F f;
+    d.visit_parameters([&](std::string_view name, auto& pd) {
+        f.visit_parameters([&](std::string_view n2, auto& pf) {
+            if (n2 == name)
+                for (std::size_t i = 0; i < pd.value.size(); ++i) pf.value[i] = float(pd.value[i]);
+        });
+    });
+    Tensor<Shape<8, 8, 4>, double> xd(2), yd, dyd(2), dxd;
+    fill_normal(xd, rng, 0.0, 1.0);
+    fill_normal(dyd, rng, 0.0, 1.0);
+    Tensor<Shape<8, 8, 4>, float> xf(2), yf, dyf(2), dxf;
+    for (std::size_t i = 0; i < xd.size(); ++i) xf[i] = float(xd[i]), dyf[i] = float(dyd[i]);
+    Shifted::Cache cd;
+    F::Cache cf;
+    Context ctx;
+    d.forward(xd, yd, cd, ctx);
+    f.forward(xf, yf, cf, ctx);
+    d.backward(xd, yd, dyd, dxd, cd, ctx);
+    f.backward(xf, yf, dyf, dxf, cf, ctx);
+    for (std::size_t i = 0; i < yd.size(); ++i) {
+        REQUIRE(double(yf[i]) == doctest::Approx(yd[i]).epsilon(1e-4).scale(1.0));
+        REQUIRE(double(dxf[i]) == doctest::Approx(dxd[i]).epsilon(1e-4).scale(1.0));
+    }
+    for (std::size_t i = 0; i < d.relative_position_bias_table.grad.size(); ++i)
+        REQUIRE(double(f.relative_position_bias_table.grad[i]) == doctest::Approx(d.relative_position_bias_table.grad[i]).epsilon(1e-4).scale(1.0));
+}

@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 namespace parallax::kernels {
 
@@ -265,13 +266,39 @@ void relu_backward(const T* x, const T* dy, T* dx, std::size_t n)
         [](T v, T g) { return v <= T(0) ? T(0) : g; }, x, dy);
 }
 
+// erf on float lanes: the rational minimax fit Eigen and XLA use (odd degree-13 over even degree-8
+// on [-4, 4], where float erf is +-1 beyond), |error| < 4e-7, about 1.6x xsimd::erf, which branches
+// over ranges. Other types keep xsimd::erf.
+template <class T>
+PARALLAX_INLINE batch<T> erf_lanes(batch<T> x)
+{
+    if constexpr (std::is_same_v<T, float>) {
+        using B = batch<float>;
+        x = xsimd::max(xsimd::min(x, B(4.f)), B(-4.f));
+        const B x2 = x * x;
+        B p = xsimd::fma(x2, B(-2.72614225801306e-10f), B(2.77068142495902e-08f));
+        p = xsimd::fma(x2, p, B(-2.10102402082508e-06f));
+        p = xsimd::fma(x2, p, B(-5.69250639462346e-05f));
+        p = xsimd::fma(x2, p, B(-7.34990630326855e-04f));
+        p = xsimd::fma(x2, p, B(-2.95459980854025e-03f));
+        p = xsimd::fma(x2, p, B(-1.60960333262415e-02f));
+        B q = xsimd::fma(x2, B(-1.45660718464996e-05f), B(-2.13374055278905e-04f));
+        q = xsimd::fma(x2, q, B(-1.68282697438203e-03f));
+        q = xsimd::fma(x2, q, B(-7.37332916720468e-03f));
+        q = xsimd::fma(x2, q, B(-1.42647390514189e-02f));
+        return x * p / q;
+    } else {
+        return xsimd::erf(x);
+    }
+}
+
 template <class T>
 void gelu_forward(const T* x, T* y, std::size_t n)
 {
     using B = batch<T>;
     const T inv_sqrt2 = T(0.70710678118654752440);
     map_n(
-        n, y, [&](B v) { return B(T(0.5)) * v * (B(T(1)) + xsimd::erf(v * B(inv_sqrt2))); },
+        n, y, [&](B v) { return B(T(0.5)) * v * (B(T(1)) + erf_lanes(v * B(inv_sqrt2))); },
         [&](T v) { return T(0.5) * v * (T(1) + std::erf(v * inv_sqrt2)); }, x);
 }
 
@@ -284,7 +311,7 @@ void gelu_backward(const T* x, const T* dy, T* dx, std::size_t n)
     map_n(
         n, dx,
         [&](B v, B g) {
-            const B cdf = B(T(0.5)) * (B(T(1)) + xsimd::erf(v * B(inv_sqrt2)));
+            const B cdf = B(T(0.5)) * (B(T(1)) + erf_lanes(v * B(inv_sqrt2)));
             const B pdf = xsimd::exp(B(T(-0.5)) * v * v) * B(inv_sqrt_2pi);
             return g * (cdf + v * pdf);
         },
