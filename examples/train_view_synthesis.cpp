@@ -2,7 +2,7 @@
 // folder (SPEC §2; the thesis's Table III), bidirectionally with the direction token.
 //
 // Net "swin_unet" | "swin_ed" | "cnn_unet" | "cnn_ed", preset "cpu" | "paper", resolution "64x64" |
-// "224x224" | "128x384" (compiled in). Writes to `out`: log.jsonl, checkpoint.bin (every N steps; a
+// "224x224" | "128x384" (the last two when built with -DPARALLAX_VS_ALL_SIZES=1). Writes to `out`: log.jsonl, checkpoint.bin (every N steps; a
 // rerun with the same out resumes exactly), samples/epoch_NNN.png (input | target | prediction),
 // summary.json and summary.md (the scale it ran at, next to the thesis's Table III).
 //   make_stereo_dataset --size=64 --train=400 --test=80 --out=data/stereo64 --baselines=[0.5]
@@ -212,9 +212,16 @@ try {
     auto cfg = io::config_from_string<TrainConfig>(embedded_config);
     if (io::apply_command_line(cfg, argc, argv).help) return std::printf("%s\n", io::to_json(cfg).dump(2).c_str()), 0;
     if (cfg.resolution == "64x64") return run_net<Shape<64, 64, 3>>(cfg);
+    // Each size is 8 more instantiations of the nets (minutes of compile time): the thesis's
+    // Table III sizes are built with -DPARALLAX_VS_ALL_SIZES=1 (e.g. CXXFLAGS at configure time).
+#if defined(PARALLAX_VS_ALL_SIZES)
     if (cfg.resolution == "224x224") return run_net<Shape<224, 224, 3>>(cfg);
     if (cfg.resolution == "128x384") return run_net<Shape<128, 384, 3>>(cfg);
     throw io::Error("unknown_key", "config", "resolution '" + cfg.resolution + "': compiled sizes are 64x64, 224x224 and 128x384");
+#else
+    throw io::Error("unknown_key", "config", "resolution '" + cfg.resolution +
+                                                 "': this build has 64x64 only; rebuild with -DPARALLAX_VS_ALL_SIZES=1 for 224x224 and 128x384");
+#endif
 } catch (const std::exception& e) {
     std::fprintf(stderr, "\ntrain_view_synthesis: %s\n", e.what());
     return 1;
