@@ -1,9 +1,9 @@
 // parallax/layers/window_attention.hpp: (shifted) window multi-head self-attention of Swin (Liu et al. 2021, Eq. 4).
 //
-// Input and output are token maps Shape<H, W, C>. The cyclic shift and window partition are a token
-// permutation (`window_token[w * N + n]`), applied once to x (and y) so that qkv and proj run as one
-// GEMM over window-ordered tokens. Per window and head, softmax(q k^T d^-1/2 + bias + mask) v runs
-// fused on the window's rows (detail/window_attention_kernels.hpp: xsimd tile products, vectorised
+// Input and output are token maps Shape<H, W, C>. qkv and proj are per-token Linears over every token
+// of the batch (one GEMM each); the cyclic shift and window partition are a permutation of tokens,
+// an index table (`window_token[w * N + n]`). Per window and head, softmax(q k^T d^-1/2 + bias + mask) v
+// runs fused on padded tiles (detail/window_attention_kernels.hpp: xsimd tile products, vectorised
 // exp), with bias + mask precombined per mask class; the mask is -100 across regions (SPEC §1.1).
 // Window clamp: if min(H, W) <= window, the window becomes min(H, W) and the shift 0.
 //   WindowAttention<3, 8, 4>::bind<Shape<32, 32, 96>> attn;   // 3 heads, window 8, shift 4
@@ -65,18 +65,11 @@ struct WindowAttentionLayer {
     static constexpr std::size_t padded_tokens = tiles::np;
     static constexpr std::size_t mask_classes = shift == 0 ? 1 : 4;       // inner, last column, last row, corner
 
-    // Whole-register head rows: the tiles read q, k, v and dO in the maps and write O, dq, dk, dv there.
-    static constexpr bool direct = tiles::dp == head_dim;
-
-    // Every map of the layer after x is kept in window order (window w's tokens are rows w*N..w*N+N-1),
-    // so a head of a window is N rows of a contiguous block; x, y and their gradients are permuted once.
     struct Cache {
-        Tensor<Shape<tokens, channels>, T> xw;          // x in window order (only when the partition permutes)
-        Tensor<Shape<tokens, 3 * channels>, T> qkv;     // [q | k | v] per token, window order
-        Tensor<Shape<tokens, channels>, T> attended;    // softmax(...) v, window order, before proj
-        Tensor<Shape<tokens, channels>, T> yw;          // proj output, window order (only when permuting)
+        Tensor<Shape<tokens, 3 * channels>, T> qkv;     // per token [q | k | v]
+        Tensor<Shape<tokens, channels>, T> attended;    // softmax(...) v, per token, before proj
         Tensor<Shape<windows, Heads, window_tokens, padded_tokens>, T> probs;  // softmax rows per window and head (padding 0)
-        Tensor<Shape<tokens, channels>, T> dyw, dattended, dxw;
+        Tensor<Shape<tokens, channels>, T> dattended;
         Tensor<Shape<tokens, 3 * channels>, T> dqkv;
         Tensor<Shape<mask_classes, Heads, window_tokens, padded_tokens>, T> bias;  // bias + mask, -inf on padding (batch 1)
         Tensor<Shape<12 * tiles::tile>, T> scratch;     // one set of tiles per thread chunk (batch = chunks)
@@ -121,13 +114,6 @@ struct WindowAttentionLayer {
         return idx;
     }();
 
-    // Clamped stages (one window) and single-column unshifted maps are already in window order.
-    static constexpr bool permuted = [] {
-        for (std::size_t i = 0; i < tokens; ++i)
-            if (window_token[i] != i) return true;
-        return false;
-    }();
-
     // timm: Linear weights trunc_normal(std 0.02) with bias 0, bias table trunc_normal(0.02), truncation at +-2 (absolute).
     void init(Rng& rng)
     {
@@ -142,13 +128,12 @@ struct WindowAttentionLayer {
     void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& cache, Context& ctx) const
     {
         const std::size_t batch = x.batch();
-        const auto x_tokens = x.template reshape<Shape<tokens, channels>>();
-        if constexpr (permuted) permute<true>(x.data(), cache.xw, batch, ctx.pool);
+        auto x_tokens = x.template reshape<Shape<tokens, channels>>();
         cache.qkv.resize(batch);
         cache.attended.resize(batch);
         cache.probs.resize(batch);
         typename decltype(qkv)::Cache none;
-        qkv.forward(permuted ? cache.xw : x_tokens, cache.qkv, none, ctx);
+        qkv.forward(x_tokens, cache.qkv, none, ctx);
 
         build_bias(cache.bias);
         const std::size_t items = batch * windows, chunks = chunk_count(ctx.pool, items);
@@ -160,12 +145,7 @@ struct WindowAttentionLayer {
         y.resize(batch);
         auto y_tokens = y.template reshape<Shape<tokens, channels>>();
         typename decltype(proj)::Cache none2;
-        if constexpr (permuted) {
-            proj.forward(cache.attended, cache.yw, none2, ctx);
-            unpermute(cache.yw, y.data(), ctx.pool);
-        } else {
-            proj.forward(cache.attended, y_tokens, none2, ctx);
-        }
+        proj.forward(cache.attended, y_tokens, none2, ctx);
     }
 
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
@@ -177,9 +157,8 @@ struct WindowAttentionLayer {
         cache.dattended.resize(batch);
         cache.dqkv.resize(batch);
         const auto dy_tokens = dy.template reshape<Shape<tokens, channels>>();
-        if constexpr (permuted) permute<true>(dy.data(), cache.dyw, batch, ctx.pool);
         typename decltype(proj)::Cache none;
-        proj.backward(cache.attended, cache.attended, permuted ? cache.dyw : dy_tokens, cache.dattended, none, ctx);
+        proj.backward(cache.attended, cache.attended, dy_tokens, cache.dattended, none, ctx);
 
         // Bias-table gradients are summed per thread chunk, then reduced in chunk order (deterministic).
         const std::size_t items = batch * windows, chunks = chunk_count(ctx.pool, items);
@@ -203,13 +182,7 @@ struct WindowAttentionLayer {
         auto dx_tokens = Tensor<Shape<tokens, channels>, T>::view(dx.data(), batch);
         const auto x_tokens = x.template reshape<Shape<tokens, channels>>();
         typename decltype(qkv)::Cache none2;
-        if constexpr (permuted) {
-            cache.dxw.resize(batch);
-            qkv.backward(cache.xw, cache.qkv, cache.dqkv, cache.dxw, none2, ctx);
-            unpermute(cache.dxw, dx.data(), ctx.pool);
-        } else {
-            qkv.backward(x_tokens, cache.qkv, cache.dqkv, dx_tokens, none2, ctx);
-        }
+        qkv.backward(x_tokens, cache.qkv, cache.dqkv, dx_tokens, none2, ctx);
     }
 
     template <class F>
@@ -255,63 +228,31 @@ private:
         }
     }
 
-    // Token-order rows (C features) to window order, or back.
-    static void permute_rows(const T* from, T* to, bool to_window) noexcept
-    {
-        for (std::size_t i = 0; i < tokens; ++i) {
-            const std::size_t t = window_token[i];
-            const T* src = from + (to_window ? t : i) * channels;
-            T* dst = to + (to_window ? i : t) * channels;
-            for (std::size_t e = 0; e < channels; ++e) dst[e] = src[e];
-        }
-    }
-    template <bool ToWindow>
-    static void permute(const T* from, Tensor<Shape<tokens, channels>, T>& to, std::size_t batch, ThreadPool* pool)
-    {
-        to.resize(batch);
-        parallel_for(pool, batch, [&](std::size_t b0, std::size_t b1) {
-            for (std::size_t b = b0; b < b1; ++b) permute_rows(from + b * tokens * channels, to.sample(b), ToWindow);
-        });
-    }
-    static void unpermute(const Tensor<Shape<tokens, channels>, T>& from, T* to, ThreadPool* pool)
-    {
-        parallel_for(pool, from.batch(), [&](std::size_t b0, std::size_t b1) {
-            for (std::size_t b = b0; b < b1; ++b) permute_rows(from.sample(b), to + b * tokens * channels, false);
-        });
-    }
-
-    // Rows of `from` (row stride `ld`, D features) into a tile of dp-element rows, or back.
-    static void copy_rows(const T* from, std::size_t ld_from, T* to, std::size_t ld_to) noexcept
-    {
-        for (std::size_t n = 0; n < window_tokens; ++n)
-            for (std::size_t e = 0; e < head_dim; ++e) to[n * ld_to + e] = from[n * ld_from + e];
-    }
-    // kt[e][n] = scale * k[n][e]: the one transposition a head needs (k in the forward, v in the backward).
-    static void transpose_rows(const T* from, T* to, T scale) noexcept
-    {
-        for (std::size_t n = 0; n < window_tokens; ++n)
-            for (std::size_t e = 0; e < head_dim; ++e) to[e * tiles::np + n] = from[n * 3 * channels + e] * scale;
-    }
-
     void attend_window(std::size_t b, std::size_t w, Cache& cache, T* scratch) const
     {
-        constexpr std::size_t N = window_tokens, D = head_dim, np = tiles::np, dp = tiles::dp, ts = tiles::tile;
-        constexpr std::size_t C = channels, C3 = 3 * channels;
+        constexpr std::size_t N = window_tokens, D = head_dim, np = tiles::np, dp = tiles::dp;
         const T scale = T(1) / std::sqrt(T(head_dim));
-        const T* block = cache.qkv.sample(b) + w * N * C3;  // the window's [q | k | v] rows
-        T* out = cache.attended.sample(b) + w * N * C;
-        T *q = scratch, *kt = q + ts, *v = kt + ts, *o = v + ts;
+        const T* qkv_sample = cache.qkv.sample(b);
+        T* out = cache.attended.sample(b);
+        T *q = scratch, *kt = q + tiles::tile, *v = kt + tiles::tile, *o = v + tiles::tile;
+        const std::uint32_t* tok = window_token.data() + w * N;
         const T* bias = cache.bias.data() + mask_class(w) * Heads * N * np;
+        std::array<const T*, N> rows;  // the window's tokens in the qkv map
+        for (std::size_t n = 0; n < N; ++n) rows[n] = qkv_sample + std::size_t(tok[n]) * 3 * channels;
         for (std::size_t h = 0; h < Heads; ++h) {
-            transpose_rows(block + C + h * D, kt, scale);
+            // Row copies of q and v vectorise; only k is transposed (key j's features down column j).
+            for (std::size_t n = 0; n < N; ++n) {
+                const T* src = rows[n] + h * D;
+                for (std::size_t e = 0; e < D; ++e) q[n * dp + e] = src[e] * scale;
+                for (std::size_t e = 0; e < D; ++e) v[n * dp + e] = src[2 * channels + e];
+            }
+            for (std::size_t n = 0; n < N; ++n)
+                for (std::size_t e = 0; e < D; ++e) kt[e * np + n] = rows[n][channels + h * D + e];
             T* p = cache.probs.sample(b) + (w * Heads + h) * N * np;
-            if constexpr (direct) {
-                detail::attention_forward<T, N, D, C3, C3, C>(block + h * D, kt, block + 2 * C + h * D, bias + h * N * np, p, out + h * D);
-            } else {
-                copy_rows(block + h * D, C3, q, dp);
-                copy_rows(block + 2 * C + h * D, C3, v, dp);
-                detail::attention_forward<T, N, D, dp, dp, dp>(q, kt, v, bias + h * N * np, p, o);
-                copy_rows(o, dp, out + h * D, C);
+            detail::attention_forward<T, N, D>(q, kt, v, bias + h * N * np, p, o);
+            for (std::size_t n = 0; n < N; ++n) {
+                T* dst = out + std::size_t(tok[n]) * channels + h * D;
+                for (std::size_t e = 0; e < D; ++e) dst[e] = o[n * dp + e];
             }
         }
     }
@@ -319,28 +260,32 @@ private:
     void attend_window_backward(std::size_t b, std::size_t w, Cache& cache, T* scratch, T* dbias) const
     {
         constexpr std::size_t N = window_tokens, D = head_dim, np = tiles::np, dp = tiles::dp, ts = tiles::tile;
-        constexpr std::size_t C = channels, C3 = 3 * channels;
         const T scale = T(1) / std::sqrt(T(head_dim));
-        const T* block = cache.qkv.sample(b) + w * N * C3;
-        const T* dblock = cache.dattended.sample(b) + w * N * C;
-        T* gblock = cache.dqkv.sample(b) + w * N * C3;
+        const T* qkv_sample = cache.qkv.sample(b);
+        const T* dout_sample = cache.dattended.sample(b);
+        T* dqkv = cache.dqkv.sample(b);
         // Tiles 0-3 are the forward's; each tile keeps one layout, so its padding stays zero.
         T *q = scratch + 4 * ts, *k = q + ts, *vt = k + ts, *dout = vt + ts, *ds = dout + ts, *dq = ds + ts, *dk = dq + ts, *dv = dk + ts;
+        const std::uint32_t* tok = window_token.data() + w * N;
+        std::array<const T*, N> rows;
+        for (std::size_t n = 0; n < N; ++n) rows[n] = qkv_sample + std::size_t(tok[n]) * 3 * channels;
         for (std::size_t h = 0; h < Heads; ++h) {
-            transpose_rows(block + 2 * C + h * D, vt, T(1));
+            for (std::size_t n = 0; n < N; ++n) {
+                const T* src = rows[n] + h * D;
+                const T* g = dout_sample + std::size_t(tok[n]) * channels + h * D;
+                for (std::size_t e = 0; e < D; ++e) q[n * dp + e] = src[e] * scale;
+                for (std::size_t e = 0; e < D; ++e) k[n * dp + e] = src[channels + e];
+                for (std::size_t e = 0; e < D; ++e) dout[n * dp + e] = g[e];
+            }
+            for (std::size_t n = 0; n < N; ++n)
+                for (std::size_t e = 0; e < D; ++e) vt[e * np + n] = rows[n][2 * channels + h * D + e];
             const T* p = cache.probs.sample(b) + (w * Heads + h) * N * np;
-            T* db = dbias + h * N * np;
-            if constexpr (direct) {
-                detail::attention_backward<T, N, D, C3, C3, C, C3>(block + h * D, block + C + h * D, vt, p, dblock + h * D, ds, db,
-                                                                  gblock + h * D, gblock + C + h * D, gblock + 2 * C + h * D, scale);
-            } else {
-                copy_rows(block + h * D, C3, q, dp);
-                copy_rows(block + C + h * D, C3, k, dp);
-                copy_rows(dblock + h * D, C, dout, dp);
-                detail::attention_backward<T, N, D, dp, dp, dp, dp>(q, k, vt, p, dout, ds, db, dq, dk, dv, scale);
-                copy_rows(dq, dp, gblock + h * D, C3);
-                copy_rows(dk, dp, gblock + C + h * D, C3);
-                copy_rows(dv, dp, gblock + 2 * C + h * D, C3);
+            detail::attention_backward<T, N, D>(q, k, vt, p, dout, ds, dbias + h * N * np, dq, dk, dv);
+            for (std::size_t n = 0; n < N; ++n) {
+                T* dst = dqkv + std::size_t(tok[n]) * 3 * channels + h * D;
+                for (std::size_t e = 0; e < D; ++e) dst[e] = dq[n * dp + e] * scale;
+                for (std::size_t e = 0; e < D; ++e) dst[channels + e] = dk[n * dp + e];
+                for (std::size_t e = 0; e < D; ++e) dst[2 * channels + e] = dv[n * dp + e];
             }
         }
     }

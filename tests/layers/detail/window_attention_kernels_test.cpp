@@ -31,8 +31,8 @@ void check_tiles(std::uint64_t seed)
         for (std::size_t j = N; j < L::np; ++j) bias[i * L::np + j] = -std::numeric_limits<T>::infinity();
     }
     std::vector<T> p(L::tile), o(L::tile), pr(L::tile), orf(L::tile);
-    detail::attention_forward<T, N, D, L::dp, L::dp, L::dp>(q.data(), kt.data(), v.data(), bias.data(), p.data(), o.data());
-    detail::reference::attention_forward<T, N, D, L::dp, L::dp, L::dp>(q.data(), kt.data(), v.data(), bias.data(), pr.data(), orf.data());
+    detail::attention_forward<T, N, D>(q.data(), kt.data(), v.data(), bias.data(), p.data(), o.data());
+    detail::reference::attention_forward<T, N, D>(q.data(), kt.data(), v.data(), bias.data(), pr.data(), orf.data());
     const double tol = sizeof(T) == 4 ? 1e-5 : 1e-12;
     for (std::size_t i = 0; i < N; ++i) {
         double sum = 0;
@@ -48,10 +48,9 @@ void check_tiles(std::uint64_t seed)
     const auto k = tile(N, D, L::dp, T(1)), vt = tile(D, N, L::np, T(1)), dout = tile(N, D, L::dp, T(1));
     std::vector<T> ds(L::tile), dq(L::tile), dk(L::tile), dv(L::tile), db(L::tile, T(0.25));
     std::vector<T> dsr(L::tile), dqr(L::tile), dkr(L::tile), dvr(L::tile), dbr(L::tile, T(0.25));
-    detail::attention_backward<T, N, D, L::dp, L::dp, L::dp, L::dp>(q.data(), k.data(), vt.data(), pr.data(), dout.data(), ds.data(), db.data(), dq.data(),
-                                                              dk.data(), dv.data(), T(0.25));
-    detail::reference::attention_backward<T, N, D, L::dp, L::dp, L::dp, L::dp>(q.data(), k.data(), vt.data(), pr.data(), dout.data(), dsr.data(),
-                                                                         dbr.data(), dqr.data(), dkr.data(), dvr.data(), T(0.25));
+    detail::attention_backward<T, N, D>(q.data(), k.data(), vt.data(), pr.data(), dout.data(), ds.data(), db.data(), dq.data(), dk.data(), dv.data());
+    detail::reference::attention_backward<T, N, D>(q.data(), k.data(), vt.data(), pr.data(), dout.data(), dsr.data(), dbr.data(), dqr.data(),
+                                                   dkr.data(), dvr.data());
     for (std::size_t i = 0; i < N; ++i) {
         for (std::size_t j = 0; j < N; ++j) REQUIRE(std::abs(double(db[i * L::np + j]) - double(dbr[i * L::np + j])) < tol * 10);
         for (std::size_t e = 0; e < D; ++e) {
@@ -83,7 +82,7 @@ TEST_CASE("window attention tiles: the reference is softmax(q k^T + bias) v")
     bias[1] = 0.5;                   // bias(0, 1)
     for (std::size_t i = 0; i < 2; ++i)
         for (std::size_t j = 2; j < L::np; ++j) bias[i * L::np + j] = -std::numeric_limits<double>::infinity();
-    detail::reference::attention_forward<double, 2, 1, L::dp, L::dp, L::dp>(q.data(), kt.data(), v.data(), bias.data(), p.data(), o.data());
+    detail::reference::attention_forward<double, 2, 1>(q.data(), kt.data(), v.data(), bias.data(), p.data(), o.data());
     const double a0 = std::exp(3.0), a1 = std::exp(-1.0 + 0.5), b0 = std::exp(6.0), b1 = std::exp(-2.0);
     CHECK(p[0] == doctest::Approx(a0 / (a0 + a1)));
     CHECK(o[0] == doctest::Approx((5 * a0 + 7 * a1) / (a0 + a1)));

@@ -1,14 +1,13 @@
 // parallax/layers/detail/window_attention_kernels.hpp: one (window, head) tile of WindowAttention (implementation only).
 //
-// Forward: S = q kt + bias, P = softmax_rows(S), O = P v, where kt = k^T d^-1/2 and `bias` holds the
-// relative-position bias, the shift mask and -inf on padding (Liu et al. 2021, Eq. 4). Backward:
-// dV = P^T dO, dP = dO v^T, dS = P (dP - rowsum(P dP)) (added to dbias), dQ = s dS k, dK = s dS^T q
-// (s = d^-1/2). kt, vt, bias, P and dS are padded tiles (TileLayout: N keys to np columns); q, k, v,
-// dO and the outputs are rows of dp (>= D) elements with a row stride given as a template argument,
-// so the caller may point them into the qkv map itself when D is a whole number of registers.
+// Forward: S = q_s k^T + bias, P = softmax_rows(S), O = P v, with q_s = q d^-1/2 and `bias` holding
+// the relative-position bias, the shift mask and -inf on padding (Liu et al. 2021, Eq. 4). Backward:
+// dV = P^T dO, dP = dO v^T, dS = P (dP - rowsum(P dP)) (also added to dbias), dQ = dS k (the
+// caller scales it by d^-1/2), dK = dS^T q_s. Tiles are row-major and padded (TileLayout): N tokens
+// to np columns and D head features to dp, so each row is whole SIMD registers and padding is zero.
 // `reference::` holds the scalar loops; `fast::` the xsimd twins (register-blocked tile products,
 // vectorised exp), chosen at compile time by `attention_forward` / `attention_backward`.
-//   parallax::detail::attention_forward<float, 64, 32, 96, 96, 32>(q, kt, v, bias, p, o);   // row strides of q, v, o
+//   parallax::detail::attention_forward<float, 64, 32>(q, kt, v, bias, p, o);   // layout: TileLayout<float, 64, 32>
 #pragma once
 
 #include "parallax/config.hpp"
@@ -45,9 +44,8 @@ struct TileLayout {
 
 namespace reference {
 
-// q: N rows (stride LQ), kt: (D, np) scaled, v: N rows (stride LV), bias: (N, np) -> p: (N, np), o: N rows
-// of dp (stride LO). Padded outputs are 0.
-template <class T, std::size_t N, std::size_t D, std::size_t LQ, std::size_t LV, std::size_t LO>
+// q: (N, dp) scaled, kt: (D, np), v: (N, dp), bias: (N, np) -> p: (N, np), o: (N, dp). Padded outputs are 0.
+template <class T, std::size_t N, std::size_t D>
 void attention_forward(const T* q, const T* kt, const T* v, const T* bias, T* p, T* o)
 {
     using L = TileLayout<T, N, D>;
@@ -56,7 +54,7 @@ void attention_forward(const T* q, const T* kt, const T* v, const T* bias, T* p,
         T mx = -std::numeric_limits<T>::infinity();
         for (std::size_t j = 0; j < N; ++j) {
             T s = 0;
-            for (std::size_t e = 0; e < D; ++e) s += q[i * LQ + e] * kt[e * L::np + j];
+            for (std::size_t e = 0; e < D; ++e) s += q[i * L::dp + e] * kt[e * L::np + j];
             row[j] = s + bias[i * L::np + j];
             mx = std::max(mx, row[j]);
         }
@@ -67,30 +65,29 @@ void attention_forward(const T* q, const T* kt, const T* v, const T* bias, T* p,
         for (std::size_t e = 0; e < L::dp; ++e) {
             T acc = 0;
             if (e < D)
-                for (std::size_t j = 0; j < N; ++j) acc += row[j] * v[j * LV + e];
-            o[i * LO + e] = acc;
+                for (std::size_t j = 0; j < N; ++j) acc += row[j] * v[j * L::dp + e];
+            o[i * L::dp + e] = acc;
         }
     }
 }
 
-// q, k: N rows (strides LQ, LK), vt: (D, np), p: (N, np), dout: N rows (stride LDO); ds: (N, np) scratch;
-// dbias (N, np) += dS; writes dq, dk, dv: N rows of dp (stride LG), scaled by `scale` for dq and dk.
-template <class T, std::size_t N, std::size_t D, std::size_t LQ, std::size_t LK, std::size_t LDO, std::size_t LG>
-void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T* dout, T* ds, T* dbias, T* dq, T* dk, T* dv, T scale)
+// q: (N, dp) scaled, k: (N, dp), vt: (D, np), p: (N, np), dout: (N, dp); ds: (N, np) scratch;
+// dbias (N, np) += dS; writes dq (unscaled), dk, dv: (N, dp).
+template <class T, std::size_t N, std::size_t D>
+void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T* dout, T* ds, T* dbias, T* dq, T* dk, T* dv)
 {
     using L = TileLayout<T, N, D>;
     for (std::size_t j = 0; j < N; ++j)
-        for (std::size_t e = 0; e < L::dp; ++e) {
+        for (std::size_t e = 0; e < D; ++e) {
             T acc = 0;
-            if (e < D)
-                for (std::size_t i = 0; i < N; ++i) acc += p[i * L::np + j] * dout[i * LDO + e];
-            dv[j * LG + e] = acc;
+            for (std::size_t i = 0; i < N; ++i) acc += p[i * L::np + j] * dout[i * L::dp + e];
+            dv[j * L::dp + e] = acc;
         }
     for (std::size_t i = 0; i < N; ++i) {
         T dot = 0;
         for (std::size_t j = 0; j < N; ++j) {
             T g = 0;
-            for (std::size_t e = 0; e < D; ++e) g += dout[i * LDO + e] * vt[e * L::np + j];
+            for (std::size_t e = 0; e < D; ++e) g += dout[i * L::dp + e] * vt[e * L::np + j];
             ds[i * L::np + j] = g;
             dot += p[i * L::np + j] * g;
         }
@@ -100,15 +97,14 @@ void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T
         }
     }
     for (std::size_t i = 0; i < N; ++i)
-        for (std::size_t e = 0; e < L::dp; ++e) {
+        for (std::size_t e = 0; e < D; ++e) {
             T a = 0, b = 0;
-            if (e < D)
-                for (std::size_t j = 0; j < N; ++j) {
-                    a += ds[i * L::np + j] * k[j * LK + e];
-                    b += ds[j * L::np + i] * q[j * LQ + e];
-                }
-            dq[i * LG + e] = scale * a;
-            dk[i * LG + e] = scale * b;
+            for (std::size_t j = 0; j < N; ++j) {
+                a += ds[i * L::np + j] * k[j * L::dp + e];
+                b += ds[j * L::np + i] * q[j * L::dp + e];
+            }
+            dq[i * L::dp + e] = a;
+            dk[i * L::dp + e] = b;
         }
 }
 
@@ -173,13 +169,13 @@ PARALLAX_INLINE T hmax(const batch<T>& v) noexcept
     return m;
 }
 
-template <class T, std::size_t N, std::size_t D, std::size_t LQ, std::size_t LV, std::size_t LO>
+template <class T, std::size_t N, std::size_t D>
 void attention_forward(const T* q, const T* kt, const T* v, const T* bias, T* p, T* o)
 {
     using L = TileLayout<T, N, D>;
     using B = batch<T>;
     constexpr std::size_t w = B::size, nv = L::np / w;
-    tile_product<T, N, D, nv, LQ, 1, L::np, L::np>(q, kt, p);  // S = q k^T d^-1/2
+    tile_product<T, N, D, nv, L::dp, 1, L::np, L::np>(q, kt, p);  // S = q_s k^T
     for (std::size_t i = 0; i < N; ++i) {
         T* row = p + i * L::np;
         const T* brow = bias + i * L::np;
@@ -195,18 +191,17 @@ void attention_forward(const T* q, const T* kt, const T* v, const T* bias, T* p,
         const B inv(T(1) / xsimd::hadd(sum));
         for (std::size_t j = 0; j < nv; ++j) (s[j] * inv).store_unaligned(row + j * w);
     }
-    tile_product<T, N, N, L::dp / w, L::np, 1, LV, LO>(p, v, o);  // O = P v
+    tile_product<T, N, N, L::dp / w, L::np, 1, L::dp, L::dp>(p, v, o);  // O = P v
 }
 
-template <class T, std::size_t N, std::size_t D, std::size_t LQ, std::size_t LK, std::size_t LDO, std::size_t LG>
-void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T* dout, T* ds, T* dbias, T* dq, T* dk, T* dv, T scale)
+template <class T, std::size_t N, std::size_t D>
+void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T* dout, T* ds, T* dbias, T* dq, T* dk, T* dv)
 {
     using L = TileLayout<T, N, D>;
     using B = batch<T>;
     constexpr std::size_t w = B::size, nv = L::np / w, dv_ = L::dp / w;
-    tile_product<T, N, N, dv_, 1, L::np, LDO, LG>(p, dout, dv);  // dV = P^T dO
-    tile_product<T, N, D, nv, LDO, 1, L::np, L::np>(dout, vt, ds);  // dP = dO v^T
-    const B s(scale);
+    tile_product<T, N, N, dv_, 1, L::np, L::dp, L::dp>(p, dout, dv);  // dV = P^T dO
+    tile_product<T, N, D, nv, L::dp, 1, L::np, L::np>(dout, vt, ds);  // dP = dO v^T
     for (std::size_t i = 0; i < N; ++i) {
         const T* prow = p + i * L::np;
         T* grow = ds + i * L::np;
@@ -221,12 +216,12 @@ void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T
         const B d(xsimd::hadd(dot));
         for (std::size_t j = 0; j < nv; ++j) {
             const B g = pv[j] * (gv[j] - d);
+            g.store_unaligned(grow + j * w);
             (B::load_unaligned(brow + j * w) + g).store_unaligned(brow + j * w);
-            (g * s).store_unaligned(grow + j * w);  // dS d^-1/2 feeds both dQ and dK
         }
     }
-    tile_product<T, N, N, dv_, L::np, 1, LK, LG>(ds, k, dq);  // dQ = s dS k
-    tile_product<T, N, N, dv_, 1, L::np, LQ, LG>(ds, q, dk);  // dK = s dS^T q
+    tile_product<T, N, N, dv_, L::np, 1, L::dp, L::dp>(ds, k, dq);  // dQ = dS k
+    tile_product<T, N, N, dv_, 1, L::np, L::dp, L::dp>(ds, q, dk);  // dK = dS^T q_s
 }
 
 }  // namespace fast
@@ -235,24 +230,24 @@ void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T
 #endif
 #endif
 
-template <class T, std::size_t N, std::size_t D, std::size_t LQ, std::size_t LV, std::size_t LO>
+template <class T, std::size_t N, std::size_t D>
 void attention_forward(const T* q, const T* kt, const T* v, const T* bias, T* p, T* o)
 {
 #if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
-    if constexpr (kernels::uses_simd<T>) fast::attention_forward<T, N, D, LQ, LV, LO>(q, kt, v, bias, p, o);
+    if constexpr (kernels::uses_simd<T>) fast::attention_forward<T, N, D>(q, kt, v, bias, p, o);
     else
 #endif
-        reference::attention_forward<T, N, D, LQ, LV, LO>(q, kt, v, bias, p, o);
+        reference::attention_forward<T, N, D>(q, kt, v, bias, p, o);
 }
 
-template <class T, std::size_t N, std::size_t D, std::size_t LQ, std::size_t LK, std::size_t LDO, std::size_t LG>
-void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T* dout, T* ds, T* dbias, T* dq, T* dk, T* dv, T scale)
+template <class T, std::size_t N, std::size_t D>
+void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T* dout, T* ds, T* dbias, T* dq, T* dk, T* dv)
 {
 #if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
-    if constexpr (kernels::uses_simd<T>) fast::attention_backward<T, N, D, LQ, LK, LDO, LG>(q, k, vt, p, dout, ds, dbias, dq, dk, dv, scale);
+    if constexpr (kernels::uses_simd<T>) fast::attention_backward<T, N, D>(q, k, vt, p, dout, ds, dbias, dq, dk, dv);
     else
 #endif
-        reference::attention_backward<T, N, D, LQ, LK, LDO, LG>(q, k, vt, p, dout, ds, dbias, dq, dk, dv, scale);
+        reference::attention_backward<T, N, D>(q, k, vt, p, dout, ds, dbias, dq, dk, dv);
 }
 
 }  // namespace parallax::detail
