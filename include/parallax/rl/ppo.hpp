@@ -135,12 +135,12 @@ public:
         typename Net::PolicyNet::Cache pi_cache;
         typename Net::ValueNet::Cache vf_cache;
         Context ctx{Mode::eval, pool_};
+        std::vector<float> flat(n * ObsDim);  // the environments' raw observations, batched
         for (std::size_t r = 0; r < rollouts; ++r) {
             if (cfg_.linear_lr_decay) opt_.set_lr(cfg_.learning_rate * (1.0 - double(r) / double(rollouts)));
             double finished_return = 0;
             std::size_t finished = 0;
             for (std::size_t t = 0; t < cfg_.n_steps; ++t) {
-                std::vector<float> flat(n * ObsDim);
                 for (std::size_t e = 0; e < n; ++e) std::copy(raw_[e].begin(), raw_[e].end(), flat.begin() + e * ObsDim);
                 prepare(flat.data(), x.data(), n, true);
                 net_.pi.forward(x, mean, pi_cache, ctx);
@@ -179,7 +179,6 @@ public:
                 }
             }
             // V of the observation after the last step, for the GAE bootstrap.
-            std::vector<float> flat(n * ObsDim);
             for (std::size_t e = 0; e < n; ++e) std::copy(raw_[e].begin(), raw_[e].end(), flat.begin() + e * ObsDim);
             prepare(flat.data(), x.data(), n, false);
             net_.vf.forward(x, value, vf_cache, ctx);
