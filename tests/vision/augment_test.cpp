@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <set>
 
 using namespace parallax;
 
@@ -111,4 +112,44 @@ TEST_CASE("augment: StereoAugment draws per pair by default, per image as an opt
     Tensor<S> l4 = l;
     aug(l4, r, 0, Rng(14));
     for (std::size_t i = 0; i < l.size(); ++i) CHECK(l4[i] == l[i]);
+}
+
+TEST_CASE("augment: data grafting takes rows [g, H) from the donor pair and optionally rolls them to the top")
+{
+    using S = Shape<10, 3, 2>;
+    constexpr std::size_t H = 10, W = 3, C = 2, n = 4;
+    Tensor<S> l0(n), r0(n);
+    for (std::size_t i = 0; i < l0.size(); ++i) l0[i] = float(i), r0[i] = float(100000 + i);
+    vision::DataGraft graft{.enabled = true};
+    std::set<std::size_t> rows_seen, offsets_seen;
+    int rolled = 0, trials = 400;
+    for (int t = 0; t < trials; ++t) {
+        Tensor<S> l = l0, r = r0;
+        const auto d = graft(l, r, Rng(11).split(std::uint64_t(t)));
+        rows_seen.insert(d.rows);
+        offsets_seen.insert(d.offset);
+        rolled += d.rolled;
+        REQUIRE((d.offset >= 1 && d.offset < n));
+        for (std::size_t i = 0; i < n; ++i)
+            for (std::size_t y = 0; y < H; ++y) {
+                // Naive statement of the rule: output row y shows source row y' of pair i or of its donor.
+                const std::size_t src_y = d.rows == 0 ? y : d.rolled ? (y + d.rows) % H : y;
+                const std::size_t src_i = d.rows == 0 || src_y < d.rows ? i : (i + d.offset) % n;
+                for (std::size_t x = 0; x < W; ++x)
+                    for (std::size_t c = 0; c < C; ++c) {
+                        CHECK(l(i, y, x, c) == l0(src_i, src_y, x, c));
+                        CHECK(r(i, y, x, c) == r0(src_i, src_y, x, c));
+                    }
+            }
+    }
+    CHECK(rows_seen == std::set<std::size_t>{0, 2, 4, 6, 8});  // g = k H / 5, k in {0, ..., 4}
+    CHECK(offsets_seen == std::set<std::size_t>{1, 2, 3});
+    CHECK(rolled > trials / 2 - 60);
+    CHECK(rolled < trials / 2 + 60);
+
+    Tensor<S> l1(1), r1(1);  // one pair has no donor
+    for (std::size_t i = 0; i < l1.size(); ++i) l1[i] = float(i), r1[i] = float(-i);
+    const Tensor<S> l1c = l1;
+    for (int t = 0; t < 20; ++t) graft(l1, r1, Rng(5).split(std::uint64_t(t)));
+    for (std::size_t i = 0; i < l1.size(); ++i) CHECK(l1[i] == l1c[i]);
 }

@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <utility>
+#include <vector>
 
 namespace parallax::vision {
 
@@ -200,6 +201,57 @@ struct StereoAugment {
             d.right = per_image ? sample_color_jitter(color, r_right) : d.left;
             color_jitter(left, b, d.left);
             color_jitter(right, b, d.right);
+        }
+        return d;
+    }
+};
+
+// Data grafting (Peng et al. 2021; SPEC §2, Decision 6), a batch-level augmentation, off by default:
+// every pair i takes rows [g, H) of both images from a donor pair j != i, with g = k H / 5 and k uniform
+// in {0, ..., 4} (the thesis code's `random.randint(0, 4) / 5`, whose upper bound is inclusive); with
+// probability `roll` every image is then rolled up by g rows, so the donor's rows come first. Rows are
+// whole epipolar lines, so a grafted pair is still a valid stereo pair. Donors are j = (i + s) mod B for
+// one s in [1, B) per batch: a permutation without fixed points, so every pair is both donor and
+// receiver. g = 0 (or a batch of one) changes nothing, since the whole pair would come from its donor.
+//   parallax::vision::DataGraft graft{.enabled = true};
+//   graft(left, right, rng.split(3));                           // the whole batch at once
+struct DataGraft {
+    bool enabled = false;
+    double roll = 0.5;
+
+    template <class V>
+    void fields(V& v)
+    {
+        v("enabled", enabled);
+        v("roll", roll);
+    }
+
+    struct Draw {
+        std::size_t rows = 0;    // g: rows [0, g) stay, rows [g, H) come from the donor
+        std::size_t offset = 0;  // s: the donor of pair i is (i + s) mod B
+        bool rolled = false;
+    };
+
+    template <std::size_t H, std::size_t W, std::size_t C, class T>
+    Draw operator()(Tensor<Shape<H, W, C>, T>& left, Tensor<Shape<H, W, C>, T>& right, Rng rng) const
+    {
+        PARALLAX_ASSERT(left.batch() == right.batch(), "parallax::vision::DataGraft: left and right must hold the same batch");
+        const std::size_t n = left.batch();
+        Draw d;
+        Rng r_rows = rng.split(0), r_donor = rng.split(1), r_roll = rng.split(2);
+        d.rows = H * std::size_t(r_rows.below(5)) / 5;
+        d.offset = n > 1 ? 1 + std::size_t(r_donor.below(n - 1)) : 0;
+        d.rolled = r_roll.bernoulli(roll);
+        if (d.rows == 0 || n < 2) return d;
+        const std::size_t row = W * C, keep = d.rows * row, moved = (H - d.rows) * row;
+        std::vector<T> donors(n * moved);  // every receiver reads its donor's rows before they are overwritten
+        for (auto* images : {&left, &right}) {
+            for (std::size_t i = 0; i < n; ++i) std::copy_n(images->sample(i) + keep, moved, donors.data() + i * moved);
+            for (std::size_t i = 0; i < n; ++i) {
+                T* img = images->sample(i);
+                std::copy_n(donors.data() + ((i + d.offset) % n) * moved, moved, img + keep);
+                if (d.rolled) std::rotate(img, img + keep, img + H * row);
+            }
         }
         return d;
     }

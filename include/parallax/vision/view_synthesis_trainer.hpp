@@ -2,7 +2,8 @@
 // any of the four nets, and its held-out evaluation (SPEC §3.1).
 //
 // A step: the next batch of the epoch's shuffled order (a short last batch is topped up by repeating
-// pairs, as the thesis code), flip+swap and colour jitter per pair, ONE direction for the batch
+// pairs, as the thesis code), flip+swap and colour jitter per pair, data grafting across the batch when
+// enabled (Decision 6, off by default), ONE direction for the batch
 // (0: left in, right out; 1: right in, left out; Decision 7), lr = warmup-cosine(t) set before the step
 // as main.py does, forward, loss (Smooth L1 by default), backward, AdamW on decay / no-decay groups.
 // Everything random is a function of (seed, step), so a run resumed from a checkpoint (model, AdamW
@@ -59,6 +60,7 @@ struct ViewSynthesisTrainOptions {
     bool shifted_cosine = false;             // false: timm warmup_prefix=False, as the thesis code
     optim::LossConfig loss;                  // Smooth L1, beta 1 (Decision 3)
     StereoAugment augment;
+    DataGraft graft;                         // Decision 6: off, as main.py
     bool bidirectional = true;               // false: always left -> right (direction 0)
 
     template <class V>
@@ -66,7 +68,7 @@ struct ViewSynthesisTrainOptions {
     {
         v("batch", batch), v("epochs", epochs), v("warmup_epochs", warmup_epochs), v("adamw", adamw);
         v("warmup_lr", warmup_lr), v("min_lr", min_lr), v("shifted_cosine", shifted_cosine), v("loss", loss);
-        v("augment", augment), v("bidirectional", bidirectional);
+        v("augment", augment), v("graft", graft), v("bidirectional", bidirectional);
     }
 };
 
@@ -138,6 +140,7 @@ public:
         parallel_for(pool_, left.batch(), [&](std::size_t b0, std::size_t b1) {
             for (std::size_t b = b0; b < b1; ++b) o_.augment(left, right, b, r_aug.split(b));
         });
+        if (o_.graft.enabled) o_.graft(left, right, r.split(3));
         StepResult s;
         Rng r_dir = r.split(1);
         s.direction = o_.bidirectional ? int(r_dir.below(2)) : 0;
