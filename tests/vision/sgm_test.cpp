@@ -26,6 +26,27 @@ TEST_CASE("sgm: the vector path step equals the scalar reference")
     }
 }
 
+TEST_CASE("sgm: the vector winner search equals the scalar reference")
+{
+    Rng rng(6);
+    std::size_t not_unique = 0;
+    for (std::size_t d_count : {64u, 37u, 100u, 8u})
+        for (int uniqueness : {0, 10, 50})
+            for (int trial = 0; trial < 200; ++trial) {
+                // Few distinct values: ties and near-ties at any position, the tail past the last register included.
+                std::vector<std::uint16_t> sp(d_count);
+                const std::uint16_t base = trial % 3 == 0 ? std::uint16_t(60000) : std::uint16_t(rng.below(500));
+                for (auto& v : sp) v = std::uint16_t(base + rng.below(trial % 2 ? 8 : 200));
+                const auto a = vision::detail::sgm_winner_simd(sp.data(), d_count, uniqueness);
+                const auto b = vision::detail::sgm_winner_scalar(sp.data(), d_count, uniqueness);
+                CHECK(a.d == b.d);
+                CHECK(a.cost == b.cost);
+                CHECK(a.unique == b.unique);
+                not_unique += !b.unique;
+            }
+    CHECK(not_unique > 100);  // both outcomes were exercised
+}
+
 namespace {
 // Naive SGM aggregation: each of the 8 paths as its own recursion, summed (Hirschmueller eq. 13-14).
 std::vector<int> naive_aggregate(const std::vector<std::uint16_t>& cost, int w, int h, int nd, int p1, int p2, int paths = 8)
@@ -84,11 +105,13 @@ TEST_CASE("sgm: aggregation over 8 paths equals a naive recursion per path")
         for (std::size_t i = 0; i < got.size(); ++i) mismatches += int(got[i]) != want[i];
         CHECK(mismatches == 0);
     }
+    // 3-way runs one pass over the rows (a two-stage pipeline with a pool) and keeps its volumes on request.
     for (auto [paths, n] : {std::pair{SgmPaths::four, 4}, std::pair{SgmPaths::three_way, 3}})
-        for (ThreadPool* pool : {static_cast<ThreadPool*>(nullptr), &pool3}) {
+        for (ThreadPool* pool : {static_cast<ThreadPool*>(nullptr), &pool2, &pool3}) {
             SgmOptions o;
             o.num_disparities = 16;
             o.paths = paths;
+            o.keep_volumes = true;
             StereoSgm sgm(o);
             sgm.match(pair.left.view(), pair.right.view(), pool);
             const auto want = naive_aggregate(sgm.matching_costs(), 37, 23, 16, sgm.p1(), sgm.p2(), n);
@@ -150,8 +173,15 @@ TEST_CASE("sgm: accuracy on a synthetic textured pair, identical with any thread
         for (auto paths : {SgmPaths::four, SgmPaths::three_way}) {
             SgmOptions v;
             v.num_disparities = 32, v.cost = cost, v.paths = paths;
-            const auto e = bad_pixel_rates(pair.disparity.view(), StereoSgm(v).match(pair.left.view(), pair.right.view()).view(), 32);
+            StereoSgm m(v);
+            const auto e1 = m.match(pair.left.view(), pair.right.view());
+            const auto e = bad_pixel_rates(pair.disparity.view(), e1.view(), 32);
             CHECK(e.bad3 < 0.1);
+            // 3-way's pipeline and 4 paths' sweeps: the same bits with any pool, and as the scalar loops.
+            CHECK(m.match(pair.left.view(), pair.right.view(), &pool2).pixels() == e1.pixels());
+            CHECK(m.match(pair.left.view(), pair.right.view(), &pool).pixels() == e1.pixels());
+            v.reference_kernels = true;
+            CHECK(StereoSgm(v).match(pair.left.view(), pair.right.view(), &pool2).pixels() == e1.pixels());
         }
 }
 

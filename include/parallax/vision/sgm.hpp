@@ -15,11 +15,14 @@
 #include "parallax/vision/image.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <mutex>
+#include <utility>
 #include <vector>
 
 namespace parallax::vision {
@@ -44,47 +47,51 @@ struct SgmOptions {
     int speckle_window = 50;      // regions of at most this many pixels are invalidated; 0: off
     float speckle_range = 1.f;    // neighbours within this disparity difference are one region
     bool reference_kernels = false;  // run the scalar reference loops (tests and benches compare)
+    bool keep_volumes = false;    // 3-way keeps only the rows in flight; true: also fill matching_costs / aggregated_costs
 };
 
 // Invalidate connected regions (4-neighbours whose disparities differ by at most `range`) of at most
 // `max_size` pixels, as OpenCV's filterSpeckles: small islands are usually mismatches.
-inline void filter_speckles(ImageView<float> disp, int max_size, float range, std::vector<std::int32_t>* scratch = nullptr)
+struct SpeckleScratch {  // a caller's buffers save fresh pages per call (a region can span the image)
+    std::vector<std::uint8_t> seen;                                // (H, W)
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> stack, region;  // (y, x) to visit; the first max_size + 1 of a region
+};
+inline void filter_speckles(ImageView<float> disp, int max_size, float range, SpeckleScratch* scratch = nullptr)
 {
     if (max_size <= 0) return;
-    const std::size_t w = disp.width, h = disp.height;
-    std::vector<std::int32_t> own;
-    std::vector<std::int32_t>& label = scratch ? *scratch : own;  // a caller's buffer saves 4 bytes/pixel of fresh pages per call
-    label.assign(w * h, -1);
-    std::vector<std::size_t> stack, region;
-    std::int32_t next = 0;
-    for (std::size_t start = 0; start < w * h; ++start) {
-        if (label[start] >= 0 || !valid_disparity(disp(start / w, start % w))) continue;
-        stack.assign(1, start);
-        region.clear();
-        label[start] = next;
-        while (!stack.empty()) {
-            const std::size_t p = stack.back();
-            stack.pop_back();
-            region.push_back(p);
-            const std::size_t y = p / w, x = p % w;
-            const float d = disp(y, x);
-            auto visit = [&](std::size_t q) {
-                if (label[q] >= 0) return;
-                const float e = disp(q / w, q % w);
-                if (valid_disparity(e) && std::abs(e - d) <= range) {
-                    label[q] = next;
-                    stack.push_back(q);
-                }
-            };
-            if (x > 0) visit(p - 1);
-            if (x + 1 < w) visit(p + 1);
-            if (y > 0) visit(p - w);
-            if (y + 1 < h) visit(p + w);
+    const std::size_t w = disp.width, h = disp.height, limit = std::size_t(max_size);
+    SpeckleScratch own;
+    SpeckleScratch& sc = scratch ? *scratch : own;
+    sc.seen.assign(w * h, 0);
+    for (std::size_t y0 = 0; y0 < h; ++y0)
+        for (std::size_t x0 = 0; x0 < w; ++x0) {
+            if (sc.seen[y0 * w + x0] || !valid_disparity(disp(y0, x0))) continue;
+            sc.stack.assign(1, {std::uint32_t(y0), std::uint32_t(x0)});
+            sc.region.clear();
+            sc.seen[y0 * w + x0] = 1;
+            std::size_t size = 0;
+            while (!sc.stack.empty()) {
+                const auto [y, x] = sc.stack.back();
+                sc.stack.pop_back();
+                if (++size <= limit) sc.region.push_back({y, x});
+                const float d = disp(y, x);
+                auto visit = [&](std::uint32_t qy, std::uint32_t qx) {
+                    std::uint8_t& seen = sc.seen[std::size_t(qy) * w + qx];
+                    if (seen) return;
+                    const float e = disp(qy, qx);
+                    if (valid_disparity(e) && std::abs(e - d) <= range) {
+                        seen = 1;
+                        sc.stack.push_back({qy, qx});
+                    }
+                };
+                if (x > 0) visit(y, x - 1);
+                if (x + 1 < w) visit(y, x + 1);
+                if (y > 0) visit(y - 1, x);
+                if (y + 1 < h) visit(y + 1, x);
+            }
+            if (size <= limit)
+                for (const auto& [y, x] : sc.region) disp(y, x) = invalid_disparity;
         }
-        if (region.size() <= std::size_t(max_size))
-            for (std::size_t p : region) disp(p / w, p % w) = invalid_disparity;
-        ++next;
-    }
 }
 
 class StereoSgm {
@@ -124,11 +131,20 @@ public:
         w_ = left.width;
         h_ = left.height;
         d_ = std::size_t(opt_.num_disparities);
-        cost_.resize(w_ * h_ * d_);
-        sum_.resize(w_ * h_ * d_);
+        if (out.width() != w_ || out.height() != h_ || out.channels() != 1) out = Image<float>(w_, h_, 1);
+        const bool three = opt_.paths == SgmPaths::three_way;
+        if (!three || opt_.keep_volumes || opt_.cost == SgmCost::birchfield_tomasi) {
+            cost_.resize(w_ * h_ * d_);
+            sum_.resize(w_ * h_ * d_);
+        }
+        if (three) {
+            if (opt_.reference_kernels) match_three_way<false>(left, right, out, pool);
+            else match_three_way<true>(left, right, out, pool);
+            filter_speckles(out.view(), opt_.speckle_window, opt_.speckle_range, &speckles_);
+            return;
+        }
         if (opt_.cost == SgmCost::census) census_cost(left, right, pool);
         else bt_cost(left, right, pool);
-        if (out.width() != w_ || out.height() != h_ || out.channels() != 1) out = Image<float>(w_, h_, 1);
         if (opt_.reference_kernels) {
             aggregate<false>(pool);
             select<false>(out, pool);
@@ -136,7 +152,7 @@ public:
             aggregate<true>(pool);
             select<true>(out, pool);
         }
-        filter_speckles(out.view(), opt_.speckle_window, opt_.speckle_range, &labels_);
+        filter_speckles(out.view(), opt_.speckle_window, opt_.speckle_range, &speckles_);
     }
 
     // Disparity of the right view (right pixel x matches left pixel x + d), by matching the mirrored
@@ -162,7 +178,8 @@ public:
         for (std::size_t y = 0; y < out.height(); ++y) std::reverse(&out(y, 0), &out(y, 0) + out.width());
     }
 
-    // The aggregated cost volume of the last match, (H, W, D) with D innermost (for tests and tools).
+    // The aggregated cost volume of the last match, (H, W, D) with D innermost (for tests and tools;
+    // 3-way fills them only with keep_volumes).
     const std::vector<std::uint16_t>& aggregated_costs() const noexcept { return sum_; }
     const std::vector<std::uint16_t>& matching_costs() const noexcept { return cost_; }
 
@@ -172,28 +189,14 @@ private:
 
     void census_cost(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, ThreadPool* pool)
     {
-        census_l_.resize(w_ * h_);
-        census_r_.resize(w_ * h_);
         const int rx = opt_.census_radius_x, ry = opt_.census_radius_y;
-        const auto dmin = std::ptrdiff_t(opt_.min_disparity);
-        (void)dmin;
         parallel_for(pool, h_, [&](std::size_t y0, std::size_t y1) {
-            detail::census_transform(left.data, w_, h_, left.stride, rx, ry, census_l_.data(), y0, y1);
-            detail::census_transform(right.data, w_, h_, right.stride, rx, ry, census_r_.data(), y0, y1);
-            // The right row reversed and padded on the far side with copies of its first pixel
-            // (candidates left of the image match its border): candidate d of pixel x is then
-            // rev[W - 1 - x + dmin + d], contiguous in d, a loop compilers vectorise.
-            std::vector<std::uint64_t> rev(w_ + std::size_t(dmin) + d_);
+            std::vector<std::uint8_t> padded;
+            std::vector<std::uint64_t> cl(w_), cr(w_), rev;
             for (std::size_t y = y0; y < y1; ++y) {
-                const std::uint64_t* cl = census_l_.data() + y * w_;
-                const std::uint64_t* cr = census_r_.data() + y * w_;
-                for (std::size_t i = 0; i < rev.size(); ++i) rev[i] = cr[i < w_ ? w_ - 1 - i : 0];
-                for (std::size_t x = 0; x < w_; ++x) {
-                    std::uint16_t* c = cost_at(y, x);
-                    const std::uint64_t v = cl[x];
-                    const std::uint64_t* r = rev.data() + (w_ - 1 - x + std::size_t(dmin));
-                    for (std::size_t d = 0; d < d_; ++d) c[d] = std::uint16_t(std::popcount(v ^ r[d]));
-                }
+                detail::census_row(left.data, w_, h_, left.stride, rx, ry, y, cl.data(), padded);
+                detail::census_row(right.data, w_, h_, right.stride, rx, ry, y, cr.data(), padded);
+                detail::census_cost_row(cl.data(), cr.data(), w_, std::size_t(opt_.min_disparity), d_, cost_at(y, 0), rev);
             }
         });
     }
@@ -403,44 +406,167 @@ private:
     template <bool Simd>
     void select(Image<float>& out, ThreadPool* pool)
     {
+        parallel_for(pool, h_, [&](std::size_t y0, std::size_t y1) {
+            std::vector<std::uint16_t> rev_cost(w_ + d_), rev_d(w_ + d_);
+            for (std::size_t y = y0; y < y1; ++y) select_row<Simd>(sum_at(y, 0), &out(y, 0), rev_cost, rev_d);
+        });
+    }
+
+    // One row of select: sums (W, D) to disparities o[0, W). rev_cost / rev_d (W + D) are scratch for
+    // the right view's winners, indexed W-1-xr (reversed, so pixel x's candidates are contiguous).
+    template <bool Simd>
+    void select_row(const std::uint16_t* srow, float* o, std::vector<std::uint16_t>& rev_cost, std::vector<std::uint16_t>& rev_d) const
+    {
         const int dmin = opt_.min_disparity;
         const std::size_t x_valid = std::size_t(dmin + opt_.num_disparities - 1);
-        parallel_for(pool, h_, [&](std::size_t y0, std::size_t y1) {
-            std::vector<std::uint16_t> rev_cost(w_ + d_), rev_d(w_ + d_);  // index w-1-xr, reversed
-            for (std::size_t y = y0; y < y1; ++y) {
-                std::fill(rev_cost.begin(), rev_cost.end(), detail::sgm_inf);
-                float* o = &out(y, 0);
-                for (std::size_t x = 0; x < w_; ++x) {
-                    const std::uint16_t* sp = sum_at(y, x);
-                    // Candidates d = 0..n-1 land on right pixels x - dmin - d >= 0.
-                    if (x >= std::size_t(dmin)) {
-                        const std::size_t n = std::min(d_, x - std::size_t(dmin) + 1), at = w_ - 1 - (x - std::size_t(dmin));
-                        if constexpr (Simd) detail::sgm_track_right_simd(sp, n, rev_cost.data() + at, rev_d.data() + at);
-                        else detail::sgm_track_right_scalar(sp, n, rev_cost.data() + at, rev_d.data() + at);
+        rev_cost.resize(w_ + d_), rev_d.resize(w_ + d_);
+        std::fill(rev_cost.begin(), rev_cost.end(), detail::sgm_inf);
+        for (std::size_t x = 0; x < w_; ++x) {
+            const std::uint16_t* sp = srow + x * d_;
+            // Candidates d = 0..n-1 land on right pixels x - dmin - d >= 0.
+            if (x >= std::size_t(dmin)) {
+                const std::size_t n = std::min(d_, x - std::size_t(dmin) + 1), at = w_ - 1 - (x - std::size_t(dmin));
+                if constexpr (Simd) detail::sgm_track_right_simd(sp, n, rev_cost.data() + at, rev_d.data() + at);
+                else detail::sgm_track_right_scalar(sp, n, rev_cost.data() + at, rev_d.data() + at);
+            }
+            o[x] = invalid_disparity;
+            if (x < x_valid) continue;
+            const auto win = Simd ? detail::sgm_winner_simd(sp, d_, opt_.uniqueness) : detail::sgm_winner_scalar(sp, d_, opt_.uniqueness);
+            if (!win.unique) continue;
+            const std::size_t best = win.d;
+            float disp = float(dmin) + float(best);
+            if (opt_.subpixel && best > 0 && best + 1 < d_) {
+                const int a = sp[best - 1], b = sp[best], c = sp[best + 1];
+                const int denom = std::max(a + c - 2 * b, 1);
+                disp += float(a - c) / float(2 * denom);
+            }
+            o[x] = disp;
+        }
+        if (opt_.lr_max_diff >= 0) {
+            for (std::size_t x = x_valid; x < w_; ++x) {
+                if (!valid_disparity(o[x])) continue;
+                const int di = int(o[x] + 0.5f);  // o[x] >= 0: rounds as lround, without the libm call
+                const std::ptrdiff_t xr = std::ptrdiff_t(x) - di;
+                if (xr < 0) continue;
+                const std::size_t at = w_ - 1 - std::size_t(xr);
+                if (rev_cost[at] == detail::sgm_inf) continue;
+                const int dr = dmin + int(rev_d[at]);
+                if (std::abs(dr - di) > opt_.lr_max_diff) o[x] = invalid_disparity;
+            }
+        }
+    }
+
+    // 3-way (left->right, right->left, top->bottom) in one pass over the rows, as OpenCV's
+    // MODE_SGBM_3WAY: no path looks up, so row y is final once row y - 1's vertical L is known, and
+    // only a few rows of costs and sums exist at a time (they stay in L2 instead of streaming three
+    // H*W*D volumes through memory). Two stages: the producer makes a row's costs and both horizontal
+    // paths, the consumer adds the vertical path and selects. With two threads they run as a pipeline
+    // over a ring of rows; the results do not depend on who runs a stage, since each stage visits the
+    // rows in order and the consumer's state (the vertical L) has one owner at a time.
+    template <bool Simd>
+    void match_three_way(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, Image<float>& out, ThreadPool* pool)
+    {
+        const std::size_t row = w_ * d_, dp = d_ + 2;
+        const bool census = opt_.cost == SgmCost::census;
+        const bool keep = opt_.keep_volumes;
+        if (!census) bt_cost(left, right, pool);  // BT's box sum spans rows: its volume is made first
+        const bool two = pool && pool->size() >= 2;
+        const std::size_t ring = two ? 4 : 1;
+        tw_cost_.resize(census ? ring * row : 0);
+        tw_sum_.resize(ring * row);
+        if (tw_v_.size() != 2 * w_ * dp) tw_v_.assign(2 * w_ * dp, detail::sgm_inf);  // the d = -1, D padding stays infinite
+        tw_vmin_.resize(w_);
+        const auto p1 = std::uint16_t(p1_), p2 = std::uint16_t(p2_);
+        const int rx = opt_.census_radius_x, ry = opt_.census_radius_y;
+
+        std::vector<std::uint8_t> padded;
+        std::vector<std::uint64_t> cl(census ? w_ : 0), cr(census ? w_ : 0), rev;
+        std::vector<std::uint16_t> hbuf(2 * dp, detail::sgm_inf);
+        auto cost_row = [&](std::size_t y) { return census ? tw_cost_.data() + (y % ring) * row : cost_at(y, 0); };
+        auto produce = [&](std::size_t y) {
+            std::uint16_t* c = cost_row(y);
+            std::uint16_t* s = tw_sum_.data() + (y % ring) * row;
+            if (census) {
+                detail::census_row(left.data, w_, h_, left.stride, rx, ry, y, cl.data(), padded);
+                detail::census_row(right.data, w_, h_, right.stride, rx, ry, y, cr.data(), padded);
+                detail::census_cost_row(cl.data(), cr.data(), w_, std::size_t(opt_.min_disparity), d_, c, rev);
+                if (keep) std::copy(c, c + row, cost_at(y, 0));
+            }
+            std::uint16_t* a = hbuf.data() + 1;
+            std::uint16_t* b = hbuf.data() + dp + 1;
+            std::uint16_t mn = detail::sgm_start<false>(c, a, s, d_);
+            for (std::size_t x = 1; x < w_; ++x) {
+                mn = step<Simd, false>(a, mn, c + x * d_, b, s + x * d_, d_, p1, p2);
+                std::swap(a, b);
+            }
+            mn = detail::sgm_start<true>(c + (w_ - 1) * d_, a, s + (w_ - 1) * d_, d_);
+            for (std::size_t x = w_ - 1; x-- > 0;) {
+                mn = step<Simd, true>(a, mn, c + x * d_, b, s + x * d_, d_, p1, p2);
+                std::swap(a, b);
+            }
+        };
+        std::vector<std::uint16_t> rev_cost, rev_d;
+        auto consume = [&](std::size_t y) {
+            const std::uint16_t* c = cost_row(y);
+            std::uint16_t* s = tw_sum_.data() + (y % ring) * row;
+            // Two rows of vertical L by parity: the step reads L(q, d +- 1) after writing L(p, d - 1).
+            std::uint16_t* lv = tw_v_.data() + (y & 1) * w_ * dp + 1;
+            const std::uint16_t* lq = tw_v_.data() + ((y + 1) & 1) * w_ * dp + 1;
+            for (std::size_t x = 0; x < w_; ++x) {
+                if (y == 0) tw_vmin_[x] = detail::sgm_start<true>(c + x * d_, lv + x * dp, s + x * d_, d_);
+                else tw_vmin_[x] = step<Simd, true>(lq + x * dp, tw_vmin_[x], c + x * d_, lv + x * dp, s + x * d_, d_, p1, p2);
+            }
+            if (keep) std::copy(s, s + row, sum_at(y, 0));
+            select_row<Simd>(s, &out(y, 0), rev_cost, rev_d);
+        };
+
+        if (!two) {
+            for (std::size_t y = 0; y < h_; ++y) produce(y), consume(y);
+            return;
+        }
+        // produced: rows whose stage 1 is done; consumed: rows whose stage 2 is done. A producer that
+        // finds the ring full runs the oldest row's stage 2 itself, so the pipeline never waits on a
+        // thread that has not started (the pool may run both chunks on one thread).
+        std::atomic<std::size_t> produced{0}, consumed{0};
+        std::mutex stage2;
+        auto consume_next = [&](std::size_t limit) {  // under stage2: one row, if one below `limit` is ready
+            const std::size_t c = consumed.load(std::memory_order_acquire);
+            if (c >= limit || c >= produced.load(std::memory_order_acquire)) return false;
+            consume(c);
+            consumed.store(c + 1, std::memory_order_release);
+            consumed.notify_all();
+            return true;
+        };
+        parallel_for(pool, 2, [&](std::size_t j0, std::size_t j1) {
+            for (std::size_t j = j0; j < j1; ++j) {
+                if (j == 0) {
+                    for (std::size_t y = 0; y < h_; ++y) {
+                        for (;;) {
+                            const std::size_t c = consumed.load(std::memory_order_acquire);
+                            if (y - c < ring) break;
+                            if (stage2.try_lock()) {
+                                consume_next(y + 1 - ring);
+                                stage2.unlock();
+                            } else {
+                                consumed.wait(c, std::memory_order_acquire);
+                            }
+                        }
+                        produce(y);
+                        produced.store(y + 1, std::memory_order_release);
+                        produced.notify_all();
                     }
-                    o[x] = invalid_disparity;
-                    if (x < x_valid) continue;
-                    const auto win = Simd ? detail::sgm_winner_simd(sp, d_, opt_.uniqueness) : detail::sgm_winner_scalar(sp, d_, opt_.uniqueness);
-                    if (!win.unique) continue;
-                    const std::size_t best = win.d;
-                    float disp = float(dmin) + float(best);
-                    if (opt_.subpixel && best > 0 && best + 1 < d_) {
-                        const int a = sp[best - 1], b = sp[best], c = sp[best + 1];
-                        const int denom = std::max(a + c - 2 * b, 1);
-                        disp += float(a - c) / float(2 * denom);
-                    }
-                    o[x] = disp;
                 }
-                if (opt_.lr_max_diff >= 0) {
-                    for (std::size_t x = x_valid; x < w_; ++x) {
-                        if (!valid_disparity(o[x])) continue;
-                        const int di = int(std::lround(o[x]));
-                        const std::ptrdiff_t xr = std::ptrdiff_t(x) - di;
-                        if (xr < 0) continue;
-                        const std::size_t at = w_ - 1 - std::size_t(xr);
-                        if (rev_cost[at] == detail::sgm_inf) continue;
-                        const int dr = dmin + int(rev_d[at]);
-                        if (std::abs(dr - di) > opt_.lr_max_diff) o[x] = invalid_disparity;
+                // Both chunks finish the remaining rows.
+                for (;;) {
+                    const std::size_t c = consumed.load(std::memory_order_acquire);
+                    if (c == h_) break;
+                    const std::size_t p = produced.load(std::memory_order_acquire);
+                    if (p <= c) {
+                        produced.wait(p, std::memory_order_acquire);
+                        continue;
+                    }
+                    std::lock_guard lock(stage2);
+                    while (consume_next(h_)) {
                     }
                 }
             }
@@ -453,10 +579,11 @@ private:
     std::vector<std::uint16_t> cost_;  // (H, W, D) matching costs
     std::vector<std::uint16_t> sum_;   // (H, W, D) costs summed over the paths
     std::vector<std::uint16_t> sum2_;  // (H, W, D) the upward sweep's share (two-sweep schedule)
-    std::vector<std::uint64_t> census_l_, census_r_;  // (H, W)
     std::vector<std::vector<std::uint16_t>> band_buf_, band_min_;  // per line band: L of the previous row
     std::vector<std::uint16_t> sweep_rows_[2], sweep_min_[2];       // per sweep: L of the previous row, per path
-    std::vector<std::int32_t> labels_;                 // speckle filter regions
+    std::vector<std::uint16_t> tw_cost_, tw_sum_;  // 3-way: (ring, W, D) costs and sums of the rows in flight
+    std::vector<std::uint16_t> tw_v_, tw_vmin_;    // 3-way: (2, W, D + 2) vertical L of the last two rows, (W) minima of the last
+    SpeckleScratch speckles_;                          // speckle filter regions
     Image<std::uint8_t> mirror_l_, mirror_r_;          // match_right's mirrored pair
 };
 

@@ -17,6 +17,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 #include <vector>
 
 #if defined(__SSE4_1__)
@@ -84,6 +85,35 @@ inline std::uint16_t hmin(const B& v) noexcept
     return *std::min_element(t, t + B::size);
 }
 
+// Bit i set where lane i of a uint16 comparison holds: a k-register on AVX-512, movemask (two bits per
+// lane, squeezed to one) on SSE/AVX2, lane by lane elsewhere.
+inline std::uint32_t squeeze_pairs(std::uint32_t m) noexcept  // bits 0, 2, 4, ... -> bits 0, 1, 2, ...
+{
+    m &= 0x55555555u;
+    m = (m | (m >> 1)) & 0x33333333u;
+    m = (m | (m >> 2)) & 0x0F0F0F0Fu;
+    m = (m | (m >> 4)) & 0x00FF00FFu;
+    return (m | (m >> 8)) & 0x0000FFFFu;
+}
+template <class BB>  // dispatches on the register's size (a k-mask is 4 bytes), like hmin
+inline std::uint64_t lane_mask(const BB& m) noexcept
+{
+#if defined(__AVX512BW__)
+    if constexpr (sizeof(BB) == 4 && BB::size == 32) return static_cast<__mmask32>(m);
+#endif
+#if defined(__AVX2__)
+    if constexpr (sizeof(BB) == 32) return squeeze_pairs(static_cast<std::uint32_t>(_mm256_movemask_epi8(m)));
+#endif
+#if defined(__SSE4_1__)
+    if constexpr (sizeof(BB) == 16) return squeeze_pairs(static_cast<std::uint32_t>(_mm_movemask_epi8(m)));
+#endif
+    bool t[BB::size];
+    m.store_unaligned(t);
+    std::uint64_t bits = 0;
+    for (std::size_t i = 0; i < BB::size; ++i) bits |= std::uint64_t(t[i]) << i;
+    return bits;
+}
+
 template <bool Accumulate>
 inline std::uint16_t sgm_step_simd(const std::uint16_t* lp, std::uint16_t minp, const std::uint16_t* c, std::uint16_t* lc,
                                    std::uint16_t* s, std::size_t d_count, std::uint16_t p1, std::uint16_t p2) noexcept
@@ -148,28 +178,32 @@ inline SgmWinner sgm_winner_simd(const std::uint16_t* sp, std::size_t d_count, i
     for (; d + B::size <= d_count; d += B::size) vmin = xsimd::min(vmin, B::load_unaligned(sp + d));
     std::uint16_t mn = hmin(vmin);
     for (std::size_t e = d; e < d_count; ++e) mn = std::min(mn, sp[e]);
-    std::size_t best = 0;
+    std::size_t best = d_count;
     {
         const B target(mn);
-        std::size_t c = 0;
-        for (; c + B::size <= d_count; c += B::size)
-            if (xsimd::any(B::load_unaligned(sp + c) == target)) break;
-        best = c;
-        while (sp[best] != mn) ++best;
+        for (std::size_t c = 0; c + B::size <= d_count; c += B::size)
+            if (const std::uint64_t m = lane_mask(B::load_unaligned(sp + c) == target)) {
+                best = c + std::size_t(std::countr_zero(m));
+                break;
+            }
+        if (best == d_count)  // in the tail past the last full register
+            for (best = d; sp[best] != mn;) ++best;
     }
     bool unique = true;
     if (uniqueness > 0) {
         // Costs strictly below ceil(mn 100 / (100 - u)) break uniqueness, except the winner's and its
-        // neighbours'. Vector compares find the few chunks that hold such costs; those are checked lane
-        // by lane (xsimd's hadd would do, but trips GCC 12's -Wmaybe-uninitialized on AVX-512).
+        // neighbours': a lane mask per register, with the winner's three lanes cleared.
         const std::uint32_t thr = (std::uint32_t(mn) * 100u + std::uint32_t(100 - uniqueness) - 1) / std::uint32_t(100 - uniqueness);
-        const B vthr(std::uint16_t(std::min<std::uint32_t>(thr, sgm_inf)));
-        auto breaks = [&](std::size_t e) { return (e + 1 < best || e > best + 1) && sp[e] < thr; };
+        if (thr > sgm_inf) return {best, mn, sgm_winner_scalar(sp, d_count, uniqueness).unique};  // no uint16 threshold
+        const B vthr(static_cast<std::uint16_t>(thr));
+        const std::size_t lo = best > 0 ? best - 1 : 0, hi = best + 2;  // [lo, hi) may break nothing
         std::size_t e = 0;
-        for (; e + B::size <= d_count && unique; e += B::size)
-            if (xsimd::any(B::load_unaligned(sp + e) < vthr))
-                for (std::size_t k = e; k < e + B::size; ++k) unique = unique && !breaks(k);
-        for (; e < d_count; ++e) unique = unique && !breaks(e);
+        for (; e + B::size <= d_count && unique; e += B::size) {
+            std::uint64_t m = lane_mask(B::load_unaligned(sp + e) < vthr);
+            for (std::size_t k = std::max(lo, e); k < std::min(hi, e + B::size); ++k) m &= ~(std::uint64_t(1) << (k - e));
+            unique = m == 0;
+        }
+        for (; e < d_count && unique; ++e) unique = (e >= lo && e < hi) || sp[e] >= thr;
     }
     return {best, mn, unique};
 }
@@ -236,26 +270,61 @@ inline std::uint16_t sgm_start(const std::uint16_t* c, std::uint16_t* lc, std::u
 }
 
 // Census transform over a (2*rx+1) x (2*ry+1) window, centre excluded (at most 64 bits): bit set where
-// the neighbour is darker than the centre. Borders replicate the edge pixel.
+// the neighbour is darker than the centre, the first neighbour (row-major) in the highest bit. Borders
+// replicate the edge pixel. One row y into out[0, W). The bits are gathered eight neighbours at a time
+// in bytes (64 pixels per AVX-512 compare) and shifted into the codes once per byte, not once per bit.
+// `scratch` is the caller's (kept between rows, so a row allocates nothing).
+inline void census_row(const std::uint8_t* img, std::size_t width, std::size_t height, std::size_t stride, int rx, int ry, std::size_t y,
+                       std::uint64_t* out, std::vector<std::uint8_t>& scratch)
+{
+    const auto w = std::ptrdiff_t(width), h = std::ptrdiff_t(height);
+    const std::size_t pw = std::size_t(w + 2 * rx), rows = std::size_t(2 * ry + 1);
+    scratch.resize(rows * pw + width);
+    for (int dy = -ry; dy <= ry; ++dy) {
+        const std::ptrdiff_t yy = std::clamp<std::ptrdiff_t>(std::ptrdiff_t(y) + dy, 0, h - 1);
+        const std::uint8_t* src = img + std::size_t(yy) * stride;
+        std::uint8_t* dst = scratch.data() + std::size_t(dy + ry) * pw;
+        for (std::ptrdiff_t x = -rx; x < w + rx; ++x) dst[x + rx] = src[std::clamp<std::ptrdiff_t>(x, 0, w - 1)];
+    }
+    std::uint8_t* acc = scratch.data() + rows * pw;
+    const std::uint8_t* centre = img + y * stride;
+    std::fill(out, out + width, 0);
+    std::fill(acc, acc + width, 0);
+    int bits = 0;
+    for (int dy = -ry; dy <= ry; ++dy)
+        for (int dx = -rx; dx <= rx; ++dx) {
+            if (dx == 0 && dy == 0) continue;
+            const std::uint8_t* nb = scratch.data() + std::size_t(dy + ry) * pw + std::size_t(rx + dx);
+            for (std::size_t x = 0; x < width; ++x) acc[x] = static_cast<std::uint8_t>((acc[x] << 1) | (nb[x] < centre[x]));
+            if (++bits == 8) {
+                for (std::size_t x = 0; x < width; ++x) out[x] = (out[x] << 8) | acc[x], acc[x] = 0;
+                bits = 0;
+            }
+        }
+    if (bits)
+        for (std::size_t x = 0; x < width; ++x) out[x] = (out[x] << bits) | acc[x];
+}
 inline void census_transform(const std::uint8_t* img, std::size_t width, std::size_t height, std::size_t stride, int rx, int ry,
                              std::uint64_t* out, std::size_t y0, std::size_t y1)
 {
-    const auto w = std::ptrdiff_t(width), h = std::ptrdiff_t(height);
-    std::vector<std::uint8_t> padded(std::size_t(w + 2 * rx));
-    for (std::size_t y = y0; y < y1; ++y) {
-        std::uint64_t* o = out + y * width;
-        std::fill(o, o + width, 0);
-        const std::uint8_t* centre = img + y * stride;
-        for (int dy = -ry; dy <= ry; ++dy) {
-            const std::ptrdiff_t yy = std::clamp<std::ptrdiff_t>(std::ptrdiff_t(y) + dy, 0, h - 1);
-            const std::uint8_t* src = img + std::size_t(yy) * stride;
-            for (std::ptrdiff_t x = -rx; x < w + rx; ++x) padded[std::size_t(x + rx)] = src[std::clamp<std::ptrdiff_t>(x, 0, w - 1)];
-            for (int dx = -rx; dx <= rx; ++dx) {
-                if (dx == 0 && dy == 0) continue;
-                const std::uint8_t* nb = padded.data() + rx + dx;
-                for (std::size_t x = 0; x < width; ++x) o[x] = (o[x] << 1) | std::uint64_t(nb[x] < centre[x]);
-            }
-        }
+    std::vector<std::uint8_t> padded;
+    for (std::size_t y = y0; y < y1; ++y) census_row(img, width, height, stride, rx, ry, y, out + y * width, padded);
+}
+
+// Census costs of one row: c[x D + d] = popcount(left[x] ^ right[x - dmin - d]), right pixels left of
+// the image replaced by its first one. `rev` is scratch: the right row reversed and padded on the far
+// side, so the candidates of pixel x are rev[W - 1 - x + dmin + d], contiguous in d (a loop compilers
+// vectorise, with vpopcntq where AVX-512 VPOPCNTDQ exists).
+inline void census_cost_row(const std::uint64_t* cl, const std::uint64_t* cr, std::size_t width, std::size_t dmin, std::size_t d_count,
+                            std::uint16_t* c, std::vector<std::uint64_t>& rev)
+{
+    rev.resize(width + dmin + d_count);
+    for (std::size_t i = 0; i < rev.size(); ++i) rev[i] = cr[i < width ? width - 1 - i : 0];
+    for (std::size_t x = 0; x < width; ++x) {
+        const std::uint64_t v = cl[x];
+        const std::uint64_t* r = rev.data() + (width - 1 - x + dmin);
+        std::uint16_t* cx = c + x * d_count;
+        for (std::size_t d = 0; d < d_count; ++d) cx[d] = std::uint16_t(std::popcount(v ^ r[d]));
     }
 }
 
