@@ -136,7 +136,7 @@ struct WindowAttentionLayer {
         qkv.forward(x_tokens, cache.qkv, none, ctx);
 
         build_bias(cache.bias);
-        const std::size_t items = batch * windows, chunks = chunk_count(ctx.pool, items);
+        const std::size_t items = batch * windows, chunks = kernels::chunk_count(ctx.pool, items, 1);
         cache.scratch.resize(chunks);
         kernels::for_chunks(ctx.pool, items, chunks, [&](std::size_t c, std::size_t begin, std::size_t end) {
             for (std::size_t bw = begin; bw < end; ++bw) attend_window(bw / windows, bw % windows, cache, cache.scratch.sample(c));
@@ -161,7 +161,7 @@ struct WindowAttentionLayer {
         proj.backward(cache.attended, cache.attended, dy_tokens, cache.dattended, none, ctx);
 
         // Bias-table gradients are summed per thread chunk, then reduced in chunk order (deterministic).
-        const std::size_t items = batch * windows, chunks = chunk_count(ctx.pool, items);
+        const std::size_t items = batch * windows, chunks = kernels::chunk_count(ctx.pool, items, 1);
         cache.scratch.resize(chunks);
         cache.dbias.resize(chunks);
         cache.dbias.zero();
@@ -195,10 +195,6 @@ struct WindowAttentionLayer {
 
 private:
     static constexpr std::size_t window_cols = width / window, window_rows = height / window;
-    static std::size_t chunk_count(const ThreadPool* pool, std::size_t items) noexcept
-    {
-        return std::max<std::size_t>(1, std::min(pool ? pool->size() : 1, items));
-    }
     // With a shift, only the last window row and column see the wrap-around regions, so every
     // window shares its mask with one of four: (0, 0), (0, last), (last, 0), (last, last).
     static std::size_t mask_class(std::size_t w) noexcept
