@@ -1,9 +1,10 @@
 // bench/ppo_pendulum: wall time and environment steps until PPO's deterministic policy scores at
 // least -200 on Pendulum-v1 (mean over 100 evaluation episodes), median over 5 seeds.
 //
-// Evaluation (100 episodes, 20,000 steps) runs every `eval_every` rollouts and is not counted in
-// the training time. For scale: RLtools' tuned PPO gets there in about 2 s on this machine.
-//   ppo_pendulum_bench [seeds=5] [max_steps=1000000] [threads=1]
+// Evaluation (100 episodes, 20,000 steps) runs after every `eval_every` rollouts and is not counted
+// in the training time. For scale: RLtools' tuned PPO gets there in about 2 s on this machine.
+// Any PpoConfig field, n_envs and eval_every can be overridden as key=value.
+//   ppo_pendulum_bench [seeds=5] [max_steps=1000000] [key=value ...]
 #include "bench.hpp"
 
 #include "parallax/rl/pendulum.hpp"
@@ -11,16 +12,36 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 using namespace parallax;
 
+namespace {
+
+// Sets the PpoConfig field `key` from `value`; false when no field has that name.
+bool set_field(rl::PpoConfig& cfg, const std::string& key, const std::string& value)
+{
+    bool found = false;
+    auto visit = [&](const char* name, auto& field) {
+        if (key != name) return;
+        found = true;
+        using F = std::remove_cvref_t<decltype(field)>;
+        if constexpr (std::is_same_v<F, bool>) field = value == "1" || value == "true";
+        else if constexpr (std::is_integral_v<F>) field = F(std::stoull(value));
+        else field = F(std::stod(value));
+    };
+    cfg.fields(visit);
+    return found;
+}
+
+}  // namespace
+
 int main(int argc, char** argv)
 {
-    const std::size_t seeds = argc > 1 ? std::stoul(argv[1]) : 5;
-    const std::size_t max_steps = argc > 2 ? std::stoul(argv[2]) : 1'000'000;
-    bench::print_machine("ppo_pendulum: PPO on Pendulum-v1 until the deterministic mean return over 100 episodes >= -200");
+    std::size_t seeds = 5, max_steps = 1'000'000, n_envs = 8, eval_every = 4;
     // Pendulum-tuned settings in the spirit of rl-zoo (short horizon: gamma 0.9), no SDE.
     rl::PpoConfig cfg;
     cfg.n_steps = 256;
@@ -32,9 +53,27 @@ int main(int argc, char** argv)
     cfg.weight_decay = 0.0;
     cfg.normalize_observations = false;
     cfg.log_std_init = -0.5;
-    const std::size_t n_envs = 8;
-    std::printf("# config: %zu envs x %zu steps, minibatch %zu, %zu epochs, gamma %.2f, lr %.0e, log_std_init %.1f\n", n_envs,
-                cfg.n_steps, cfg.batch_size, cfg.n_epochs, cfg.gamma, cfg.learning_rate, cfg.log_std_init);
+    std::size_t positional = 0;
+    for (int i = 1; i < argc; ++i) {
+        const std::string arg = argv[i];
+        const auto eq = arg.find('=');
+        if (eq == std::string::npos) {
+            (positional++ == 0 ? seeds : max_steps) = std::stoul(arg);
+            continue;
+        }
+        const std::string key = arg.substr(0, eq), value = arg.substr(eq + 1);
+        if (key == "n_envs") n_envs = std::stoul(value);
+        else if (key == "eval_every") eval_every = std::stoul(value);
+        else if (!set_field(cfg, key, value)) {
+            std::fprintf(stderr, "ppo_pendulum_bench: unknown setting %s\n", key.c_str());
+            return 2;
+        }
+    }
+    bench::print_machine("ppo_pendulum: PPO on Pendulum-v1 until the deterministic mean return over 100 episodes >= -200");
+    std::printf("# config: %zu envs x %zu steps, minibatch %zu, %zu epochs, gamma %.2f, lambda %.2f, lr %.0e, log_std_init %.2f, "
+                "eval every %zu rollouts\n",
+                n_envs, cfg.n_steps, cfg.batch_size, cfg.n_epochs, cfg.gamma, cfg.gae_lambda, cfg.learning_rate, cfg.log_std_init,
+                eval_every);
     std::vector<double> times, steps;
     for (std::size_t s = 0; s < seeds; ++s) {
         rl::Ppo<3, 1> ppo(cfg, 1000 + s);
@@ -45,21 +84,22 @@ int main(int argc, char** argv)
         ppo.learn(envs, max_steps, [&](const rl::PpoStats& st) {
             train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             bool go_on = true;
-            if (st.updates % 4 == 0) {
+            if (st.updates % eval_every == 0) {
                 const double score = ppo.evaluate(rl::Pendulum{}, 100, 77);
                 if (score >= -200) {
                     solved_at = train_seconds;
                     solved_steps = st.steps;
                     go_on = false;
                 }
-                std::printf("  seed %zu: %7zu steps, %6.2f s training, train return %8.1f, eval %8.1f\n", s, st.steps, train_seconds,
-                            st.mean_episode_return, score);
+                std::printf("  seed %zu: %7zu steps, %6.2f s training, train return %8.1f, eval %8.1f, std %.3f\n", s, st.steps,
+                            train_seconds, st.mean_episode_return, score, std::exp(double(ppo.net().log_std.value[0])));
             }
             t0 = std::chrono::steady_clock::now();
             return go_on;
         });
         if (solved_at < 0) std::printf("seed %zu: not solved within %zu steps\n", s, max_steps);
         else std::printf("seed %zu: solved after %zu steps, %.2f s of training\n", s, solved_steps, solved_at);
+        std::fflush(stdout);
         times.push_back(solved_at < 0 ? INFINITY : solved_at);
         steps.push_back(solved_at < 0 ? INFINITY : double(solved_steps));
     }

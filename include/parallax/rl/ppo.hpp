@@ -6,6 +6,8 @@
 // per-minibatch advantage normalisation, global gradient clipping and AdamW. Actions are clipped
 // to the action space before the environment sees them; the buffer keeps the unclipped samples.
 // Deterministic evaluation acts with the mean. Everything random draws from one seeded stream.
+// Optional, off by default as in SB3 without VecNormalize: observation normalisation and reward
+// scaling by the running std of the discounted return (VecNormalize's norm_obs / norm_reward).
 //   parallax::rl::Ppo<3, 1> ppo(config, seed);
 //   ppo.learn(envs, 200'000, [](const auto& stats) { ... return true; });
 #pragma once
@@ -42,6 +44,8 @@ struct PpoConfig {
     double log_std_init = 0.0;
     bool normalize_advantage = true;
     bool normalize_observations = false;  // VecNormalize-style running statistics
+    bool normalize_rewards = false;       // VecNormalize(norm_reward=True): rewards / std of the discounted return
+    double reward_clip = 10.0;            // VecNormalize's clip_reward
 
     template <class V>
     void fields(V& v)
@@ -62,6 +66,8 @@ struct PpoConfig {
         v("log_std_init", log_std_init);
         v("normalize_advantage", normalize_advantage);
         v("normalize_observations", normalize_observations);
+        v("normalize_rewards", normalize_rewards);
+        v("reward_clip", reward_clip);
     }
 };
 
@@ -92,8 +98,10 @@ public:
     Net& net() noexcept { return net_; }
     const PpoConfig& config() const noexcept { return cfg_; }
     RunningNorm<ObsDim>& observation_norm() noexcept { return norm_; }
+    RunningNorm<1>& return_norm() noexcept { return return_norm_; }
     optim::AdamW<float>& optimizer() noexcept { return opt_; }
     const PpoStats& stats() const noexcept { return stats_; }
+    const RolloutBuffer<ObsDim, ActDim>& buffer() const noexcept { return buffer_; }  // the last rollout
 
     // The deterministic action (the mean, clipped) for one raw observation.
     template <Environment E>
@@ -136,6 +144,9 @@ public:
         typename Net::ValueNet::Cache vf_cache;
         Context ctx{Mode::eval, pool_};
         std::vector<float> flat(n * ObsDim);  // the environments' raw observations, batched
+        std::vector<float> raw_reward(n);
+        std::vector<std::size_t> truncated;
+        truncated.reserve(n);
         for (std::size_t r = 0; r < rollouts; ++r) {
             if (cfg_.linear_lr_decay) opt_.set_lr(cfg_.learning_rate * (1.0 - double(r) / double(rollouts)));
             double finished_return = 0;
@@ -146,6 +157,7 @@ public:
                 net_.pi.forward(x, mean, pi_cache, ctx);
                 net_.vf.forward(x, value, vf_cache, ctx);
                 Rng step_rng = rng_.split(1).split(stats_.steps / n + t);
+                truncated.clear();
                 for (std::size_t e = 0; e < n; ++e) {
                     const std::size_t i = t * n + e;
                     Rng noise = step_rng.split(e);
@@ -159,15 +171,13 @@ public:
                     buffer_.log_probs[i] = float(Net::log_prob(stored, mean.sample(e), net_.log_std.data()));
                     buffer_.values[i] = value[e];
                     const auto res = envs[e].step(a);
-                    double reward = res.reward;
+                    raw_reward[e] = res.reward;
                     episode_return_[e] += res.reward;
-                    if (res.truncated && !res.terminated) {  // bootstrap the time limit (SB3)
-                        prepare(res.observation.data(), final_x.data(), 1, false);
-                        net_.vf.forward(final_x, final_value, vf_cache, ctx);
-                        reward += cfg_.gamma * final_value[0];
-                    }
-                    buffer_.rewards[i] = float(reward);
                     buffer_.done[i] = res.terminated || res.truncated;
+                    if (res.truncated && !res.terminated) {
+                        std::copy(res.observation.begin(), res.observation.end(), flat.begin() + truncated.size() * ObsDim);
+                        truncated.push_back(e);
+                    }
                     if (buffer_.done[i]) {
                         finished_return += episode_return_[e];
                         ++finished;
@@ -176,6 +186,14 @@ public:
                     } else {
                         raw_[e] = res.observation;
                     }
+                }
+                scale_rewards(raw_reward.data(), buffer_.done.data() + t * n, buffer_.rewards.data() + t * n, n);
+                if (!truncated.empty()) {  // bootstrap the time limit with V(final observation), as SB3 does
+                    final_x.resize(truncated.size());
+                    prepare(flat.data(), final_x.data(), truncated.size(), false);
+                    net_.vf.forward(final_x, final_value, vf_cache, ctx);
+                    for (std::size_t j = 0; j < truncated.size(); ++j)
+                        buffer_.rewards[t * n + truncated[j]] = float(double(buffer_.rewards[t * n + truncated[j]]) + cfg_.gamma * final_value[j]);
                 }
             }
             // V of the observation after the last step, for the GAE bootstrap.
@@ -251,21 +269,47 @@ public:
         stats_.entropy = net_.entropy();
     }
 
-    // Mean return of `episodes` deterministic episodes on copies of `env`, seeds seed.split(k).
+    // Mean return of `episodes` deterministic episodes on copies of `env`, seeds seed.split(k). The
+    // episodes run side by side, so the policy sees one batch per step rather than one observation.
     template <Environment E>
-    double evaluate(E env, std::size_t episodes, std::uint64_t seed)
+    double evaluate(const E& env, std::size_t episodes, std::uint64_t seed)
     {
-        double total = 0;
+        static_assert(E::observation_dim == ObsDim && E::action_dim == ActDim,
+                      "parallax::rl::Ppo: the agent's observation/action sizes must equal the environment's");
+        if (episodes == 0) return NAN;
         Rng root(seed);
+        std::vector<E> envs(episodes, env);
+        std::vector<std::size_t> live(episodes);  // episodes still running, in order
+        std::iota(live.begin(), live.end(), std::size_t{0});
+        std::vector<float> flat(episodes * ObsDim);
         for (std::size_t k = 0; k < episodes; ++k) {
-            auto obs = env.reset(root.split(k).next_u64());
-            for (;;) {
-                const auto res = env.step(act_deterministic<E>(obs));
-                total += res.reward;
-                if (res.terminated || res.truncated) break;
-                obs = res.observation;
-            }
+            const auto obs = envs[k].reset(root.split(k).next_u64());
+            std::copy(obs.begin(), obs.end(), flat.begin() + k * ObsDim);
         }
+        std::vector<double> returns(episodes, 0.0);
+        Tensor<ObsShape> x;
+        Tensor<Shape<ActDim>> mean;
+        typename Net::PolicyNet::Cache cache;
+        Context ctx{Mode::eval, pool_};
+        while (!live.empty()) {
+            x.resize(live.size());
+            prepare(flat.data(), x.data(), live.size(), false);
+            net_.pi.forward(x, mean, cache, ctx);
+            std::size_t kept = 0;
+            for (std::size_t j = 0; j < live.size(); ++j) {
+                typename E::Action a;
+                for (std::size_t i = 0; i < ActDim; ++i) a[i] = std::clamp(mean(j, i), E::action_space.low[i], E::action_space.high[i]);
+                const auto res = envs[live[j]].step(a);
+                returns[live[j]] += res.reward;
+                if (res.terminated || res.truncated) continue;
+                std::copy(res.observation.begin(), res.observation.end(), flat.begin() + kept * ObsDim);
+                live[kept++] = live[j];
+            }
+            live.resize(kept);
+        }
+        // Summed in episode order, so the mean does not depend on which episodes ended first.
+        double total = 0;
+        for (double r : returns) total += r;
         return total / double(episodes);
     }
 
@@ -287,6 +331,25 @@ private:
         norm_.normalize(raw, out, n);
     }
 
+    // VecNormalize's reward scaling: divide by the running standard deviation of the discounted
+    // return (not centred, so the sign of a reward survives), clip to +-reward_clip; the return
+    // restarts where an episode ended.
+    void scale_rewards(const float* raw, const unsigned char* done, float* out, std::size_t n)
+    {
+        if (!cfg_.normalize_rewards) {
+            std::copy_n(raw, n, out);
+            return;
+        }
+        discounted_.resize(n, 0.f);
+        for (std::size_t e = 0; e < n; ++e) discounted_[e] = float(cfg_.gamma * discounted_[e] + raw[e]);
+        return_norm_.update(discounted_.data(), n);
+        const double inv = 1.0 / std::sqrt(return_norm_.var[0] + 1e-8);
+        for (std::size_t e = 0; e < n; ++e) {
+            out[e] = float(std::clamp(double(raw[e]) * inv, -cfg_.reward_clip, cfg_.reward_clip));
+            if (done[e]) discounted_[e] = 0.f;
+        }
+    }
+
     PpoConfig cfg_;
     Rng rng_;
     ThreadPool* pool_;
@@ -295,6 +358,8 @@ private:
     optim::AdamW<float> opt_;
     RolloutBuffer<ObsDim, ActDim> buffer_;
     RunningNorm<ObsDim> norm_;
+    RunningNorm<1> return_norm_;         // of the discounted return, for normalize_rewards
+    std::vector<float> discounted_;      // each environment's discounted return so far
     PpoStats stats_;
     std::vector<std::array<float, ObsDim>> raw_;  // each environment's current observation
     std::vector<double> episode_return_;
