@@ -445,13 +445,16 @@ private:
         if (opt_.lr_max_diff >= 0) {
             for (std::size_t x = x_valid; x < w_; ++x) {
                 if (!valid_disparity(o[x])) continue;
-                const int di = int(o[x] + 0.5f);  // o[x] >= 0: rounds as lround, without the libm call
-                const std::ptrdiff_t xr = std::ptrdiff_t(x) - di;
-                if (xr < 0) continue;
-                const std::size_t at = w_ - 1 - std::size_t(xr);
-                if (rev_cost[at] == detail::sgm_inf) continue;
-                const int dr = dmin + int(rev_d[at]);
-                if (std::abs(dr - di) > opt_.lr_max_diff) o[x] = invalid_disparity;
+                // A sub-pixel disparity lies between two right pixels: it is consistent when either
+                // of them agrees (OpenCV rounds both ways too), so rounding cannot reject a match.
+                const int lo = int(o[x]), hi = lo + (float(lo) < o[x]);
+                auto disagrees = [&](int di) {
+                    const std::ptrdiff_t xr = std::ptrdiff_t(x) - di;
+                    if (xr < 0) return false;
+                    const std::size_t at = w_ - 1 - std::size_t(xr);
+                    return rev_cost[at] != detail::sgm_inf && std::abs(dmin + int(rev_d[at]) - di) > opt_.lr_max_diff;
+                };
+                if (disagrees(lo) && disagrees(hi)) o[x] = invalid_disparity;
             }
         }
     }

@@ -284,7 +284,9 @@ inline void census_row(const std::uint8_t* img, std::size_t width, std::size_t h
         const std::ptrdiff_t yy = std::clamp<std::ptrdiff_t>(std::ptrdiff_t(y) + dy, 0, h - 1);
         const std::uint8_t* src = img + std::size_t(yy) * stride;
         std::uint8_t* dst = scratch.data() + std::size_t(dy + ry) * pw;
-        for (std::ptrdiff_t x = -rx; x < w + rx; ++x) dst[x + rx] = src[std::clamp<std::ptrdiff_t>(x, 0, w - 1)];
+        std::memcpy(dst + rx, src, width);
+        std::fill(dst, dst + rx, src[0]);
+        std::fill(dst + rx + w, dst + 2 * rx + w, src[w - 1]);
     }
     std::uint8_t* acc = scratch.data() + rows * pw;
     const std::uint8_t* centre = img + y * stride;
