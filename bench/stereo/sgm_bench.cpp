@@ -2,19 +2,30 @@
 // textured pairs with exact ground-truth disparity, at 224x224 and 375x1242, 64 disparities, and on
 // rendered pairs of a parallax stereo folder (examples/make_stereo_dataset) when one is given.
 //
-// Prints bad-pixel rates (> 1 px, > 3 px; unmatched pixels count as bad, columns < 64 skipped, as
-// both matchers leave them empty), density, and the median time of several runs with the same
-// thread count for both. OpenCV is compiled in when its headers are on the include path: build with
-// bench/stereo/run.sh (adds pkg-config opencv4); the CMake target alone times parallax only.
+// Time: the median of several runs with the same thread count for both; the runs of all matchers are
+// interleaved (one run of each per round), so load from other processes falls on all of them alike.
+// Accuracy is printed on two footings, because the matchers trade density for precision differently:
+//   "bad>1/bad>3": unmatched pixels count as bad (KITTI/Middlebury style; favours dense output).
+//   "matched: err>1/err>3": errors among the pixels the matcher kept, with its density beside it.
+// OpenCV's left-right check builds the right view only from the left view's winners, and on these
+// pairs invalidates almost nothing; ours searches the right view's own minimum in the same volume
+// (Hirschmueller 2008, sec. 3.4) and with the uniqueness test drops more pixels, most of them wrong.
+// So the last block compares each of our modes with its OpenCV counterpart (8/4 paths: MODE_HH,
+// 3-way: MODE_SGBM_3WAY) on the same mask: the pixels that both matched. Columns x < 64 are skipped
+// (both leave them empty); ground-truth pixels occluded in the right view are not counted.
+// OpenCV is compiled in when its headers are on the include path: build with bench/stereo/run.sh
+// (adds pkg-config opencv4); the CMake target links it when pkg-config finds opencv4.
 //   bench/stereo/run.sh [threads] [stereo_folder]     # or: build/bench/sgm_bench [threads] [stereo_folder]
 #include "bench.hpp"
 
-#include "parallax/vision/disparity_metrics.hpp"
 #include "parallax/vision/color.hpp"
 #include "parallax/vision/sgm.hpp"
 #include "parallax/vision/stereo_folder.hpp"
 #include "parallax/vision/synthetic_stereo.hpp"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
@@ -99,14 +110,15 @@ int main(int argc, char** argv)
     }
     for (const auto& [title, pairs] : sets) {
         if (pairs.empty()) continue;
-        std::printf("\n%s: %zu pair(s) of %zux%zu, %d disparities, %d runs (median time per pair)\n", title.c_str(), pairs.size(),
+        std::printf("\n%s: %zu pair(s) of %zux%zu, %d disparities, %d interleaved runs (median time per pair)\n", title.c_str(), pairs.size(),
                     pairs[0].left.height(), pairs[0].left.width(), nd, runs);
         const SyntheticStereo& pair = pairs[0];
 
         // The vector kernels must reproduce the scalar reference before anything is timed.
-        {
+        for (const SgmPaths paths : {SgmPaths::eight, SgmPaths::three_way}) {
             SgmOptions fast, ref;
             fast.num_disparities = ref.num_disparities = nd;
+            fast.paths = ref.paths = paths;
             ref.reference_kernels = true;
             const auto a = StereoSgm(fast).match(pair.left.view(), pair.right.view(), &pool);
             const auto b = StereoSgm(ref).match(pair.left.view(), pair.right.view(), &pool);
@@ -114,57 +126,118 @@ int main(int argc, char** argv)
                 std::printf("FAIL: SIMD and scalar SGM disagree\n");
                 return 1;
             }
-            std::printf("  check: SIMD kernels == scalar reference (%s)\n", vision::detail::sgm_has_simd ? bench::simd().c_str() : "no SIMD");
         }
-        // Accuracy pooled over all pairs of the set, time on the first.
-        auto score = [&](const char* name, const std::function<void(const SyntheticStereo&, Image<float>&)>& run, double base) {
-            Image<float> d;
-            const double t = bench::median_seconds(runs, [&] { run(pair, d); });
-            BadPixelRates sum;
-            for (const auto& p : pairs) {
-                run(p, d);
-                const auto r = bad_pixel_rates(p.disparity.view(), d.view(), std::size_t(nd));
-                sum.bad1 += r.bad1 * double(r.pixels), sum.bad3 += r.bad3 * double(r.pixels), sum.density += r.density * double(r.pixels);
-                sum.mean_abs_error += r.mean_abs_error * r.density * double(r.pixels);
-                sum.pixels += r.pixels;
-            }
-            const double n = double(sum.pixels);
-            std::printf("  %-34s bad>1 %6.2f%%  bad>3 %6.2f%%  density %6.2f%%  mae %.3f px  %8.2f ms", name, 100 * sum.bad1 / n, 100 * sum.bad3 / n,
-                        100 * sum.density / n, sum.density > 0 ? sum.mean_abs_error / sum.density : 0.0, 1e3 * t);
-            if (base > 0) std::printf("  (%.2fx OpenCV HH time)", t / base);
-            std::printf("\n");
-            return t;
-        };
+        std::printf("  check: SIMD kernels == scalar reference, 8 paths and 3-way (%s)\n",
+                    vision::detail::sgm_has_simd ? bench::simd().c_str() : "no SIMD");
 
-        double base = 0;
+        struct Matcher {
+            std::string name;
+            std::function<void(const SyntheticStereo&, Image<float>&)> run;
+            int counterpart;  // index of the OpenCV matcher it is compared with, -1: none
+        };
+        std::vector<Matcher> ms;
 #if defined(SGM_BENCH_OPENCV)
-        {
-            auto hh = opencv_matcher(nd, cv::StereoSGBM::MODE_HH, false);
-            base = score("OpenCV SGBM MODE_HH (8 paths)", [&](const SyntheticStereo& p, Image<float>& d) { opencv_disparity(*hh, p, d); }, 0);
-            auto w3 = opencv_matcher(nd, cv::StereoSGBM::MODE_SGBM_3WAY, false);
-            score("OpenCV SGBM MODE_SGBM_3WAY", [&](const SyntheticStereo& p, Image<float>& d) { opencv_disparity(*w3, p, d); }, base);
-            auto th = opencv_matcher(nd, 0, true);
-            score("OpenCV SGBM thesis params (3WAY)", [&](const SyntheticStereo& p, Image<float>& d) { opencv_disparity(*th, p, d); }, base);
-        }
+        auto hh = opencv_matcher(nd, cv::StereoSGBM::MODE_HH, false);
+        auto w3 = opencv_matcher(nd, cv::StereoSGBM::MODE_SGBM_3WAY, false);
+        auto th = opencv_matcher(nd, 0, true);
+        ms.push_back({"OpenCV SGBM MODE_HH (8 paths)", [&](const SyntheticStereo& p, Image<float>& d) { opencv_disparity(*hh, p, d); }, -1});
+        ms.push_back({"OpenCV SGBM MODE_SGBM_3WAY", [&](const SyntheticStereo& p, Image<float>& d) { opencv_disparity(*w3, p, d); }, -1});
+        ms.push_back({"OpenCV SGBM thesis params (3WAY)", [&](const SyntheticStereo& p, Image<float>& d) { opencv_disparity(*th, p, d); }, -1});
+        const int cv_hh = 0, cv_3way = 1;
+#else
+        const int cv_hh = -1, cv_3way = -1;
 #endif
         struct Ours {
             const char* name;
             SgmCost cost;
             SgmPaths paths;
             bool reference;
+            int counterpart;
         };
-        for (const Ours o : {Ours{"parallax census, 8 paths", SgmCost::census, SgmPaths::eight, false},
-                             Ours{"parallax census, 4 paths", SgmCost::census, SgmPaths::four, false},
-                             Ours{"parallax census, 3-way", SgmCost::census, SgmPaths::three_way, false},
-                             Ours{"parallax BT 3x3, 8 paths", SgmCost::birchfield_tomasi, SgmPaths::eight, false},
-                             Ours{"parallax census, 8 paths, scalar", SgmCost::census, SgmPaths::eight, true}}) {
+        std::vector<StereoSgm> sgms;
+        sgms.reserve(8);
+        for (const Ours o : {Ours{"parallax census, 8 paths", SgmCost::census, SgmPaths::eight, false, cv_hh},
+                             Ours{"parallax census, 4 paths", SgmCost::census, SgmPaths::four, false, cv_hh},
+                             Ours{"parallax census, 3-way", SgmCost::census, SgmPaths::three_way, false, cv_3way},
+                             Ours{"parallax BT 3x3, 8 paths", SgmCost::birchfield_tomasi, SgmPaths::eight, false, cv_hh},
+                             Ours{"parallax census, 8 paths, scalar", SgmCost::census, SgmPaths::eight, true, cv_hh},
+                             Ours{"parallax census, 3-way, scalar", SgmCost::census, SgmPaths::three_way, true, cv_3way}}) {
             SgmOptions opt;
             opt.num_disparities = nd;
             opt.cost = o.cost;
             opt.paths = o.paths;
             opt.reference_kernels = o.reference;
-            StereoSgm sgm(opt);
-            score(o.name, [&](const SyntheticStereo& p, Image<float>& d) { sgm.match(p.left.view(), p.right.view(), d, &pool); }, base);
+            sgms.emplace_back(opt);
+            StereoSgm* sgm = &sgms.back();
+            ms.push_back({o.name, [sgm, &pool](const SyntheticStereo& p, Image<float>& d) { sgm->match(p.left.view(), p.right.view(), d, &pool); },
+                          o.counterpart});
+        }
+
+        // Time on the first pair: a warm-up run of each, then `runs` rounds of one run of each.
+        std::vector<Image<float>> out(ms.size());
+        std::vector<std::vector<double>> times(ms.size());
+        for (std::size_t m = 0; m < ms.size(); ++m) ms[m].run(pair, out[m]);
+        for (int r = 0; r < runs; ++r)
+            for (std::size_t m = 0; m < ms.size(); ++m) {
+                const auto t0 = std::chrono::steady_clock::now();
+                ms[m].run(pair, out[m]);
+                times[m].push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            }
+        std::vector<double> median(ms.size());
+        for (std::size_t m = 0; m < ms.size(); ++m) {
+            std::sort(times[m].begin(), times[m].end());
+            median[m] = times[m][times[m].size() / 2];
+        }
+
+        // Accuracy pooled over all pairs of the set; disparities kept for the common-mask comparison.
+        std::vector<std::vector<Image<float>>> disp(ms.size(), std::vector<Image<float>>(pairs.size()));
+        for (std::size_t m = 0; m < ms.size(); ++m)
+            for (std::size_t i = 0; i < pairs.size(); ++i) ms[m].run(pairs[i], disp[m][i]);
+        struct Count {
+            std::size_t pixels = 0, matched = 0, err1 = 0, err3 = 0;
+            double abs = 0;
+        };
+        // Pixels with ground truth, x >= nd, and (when `mask` is given) matched by the other matcher too.
+        auto count = [&](std::size_t m, int mask) {
+            Count c;
+            for (std::size_t i = 0; i < pairs.size(); ++i) {
+                const auto& gt = pairs[i].disparity;
+                for (std::size_t y = 0; y < gt.height(); ++y)
+                    for (std::size_t x = std::size_t(nd); x < gt.width(); ++x) {
+                        const float g = gt(y, x), e = disp[m][i](y, x);
+                        if (!(g >= 0)) continue;
+                        if (mask >= 0 && (!valid_disparity(e) || !valid_disparity(disp[std::size_t(mask)][i](y, x)))) continue;
+                        ++c.pixels;
+                        if (!valid_disparity(e)) continue;
+                        ++c.matched;
+                        const double err = std::abs(double(e) - double(g));
+                        c.abs += err, c.err1 += err > 1, c.err3 += err > 3;
+                    }
+            }
+            return c;
+        };
+        auto pct = [](std::size_t a, std::size_t b) { return b ? 100.0 * double(a) / double(b) : 0.0; };
+        std::printf("  %-34s %8s %8s %8s | matched: %6s %6s %6s | %9s\n", "", "bad>1", "bad>3", "density", "err>1", "err>3", "mae", "time");
+        for (std::size_t m = 0; m < ms.size(); ++m) {
+            const Count c = count(m, -1);
+            const std::size_t unmatched = c.pixels - c.matched;
+            std::printf("  %-34s %7.2f%% %7.2f%% %7.2f%% |          %5.2f%% %5.2f%% %6.3f | %6.2f ms", ms[m].name.c_str(), pct(c.err1 + unmatched, c.pixels),
+                        pct(c.err3 + unmatched, c.pixels), pct(c.matched, c.pixels), pct(c.err1, c.matched), pct(c.err3, c.matched),
+                        c.matched ? c.abs / double(c.matched) : 0.0, 1e3 * median[m]);
+            if (ms[m].counterpart >= 0)
+                std::printf("  (%.2fx %s)", median[m] / median[std::size_t(ms[m].counterpart)], ms[m].counterpart == cv_3way ? "OpenCV 3WAY" : "OpenCV HH");
+            std::printf("\n");
+        }
+        if (cv_hh >= 0) {
+            std::printf("  same mask (pixels both matched), ours vs its OpenCV counterpart:\n");
+            for (std::size_t m = 0; m < ms.size(); ++m) {
+                if (ms[m].counterpart < 0) continue;
+                const auto k = std::size_t(ms[m].counterpart);
+                const Count a = count(m, int(k)), b = count(k, int(m));
+                std::printf("    %-32s %5.2f%% of pixels: err>1 %5.2f%% vs %5.2f%%  err>3 %5.2f%% vs %5.2f%%  mae %.3f vs %.3f px\n", ms[m].name.c_str(),
+                            pct(a.pixels, count(m, -1).pixels), pct(a.err1, a.pixels), pct(b.err1, b.pixels), pct(a.err3, a.pixels), pct(b.err3, b.pixels),
+                            a.pixels ? a.abs / double(a.pixels) : 0.0, b.pixels ? b.abs / double(b.pixels) : 0.0);
+            }
         }
     }
     return 0;

@@ -372,9 +372,7 @@ private:
     {
         if (!pool || pool->size() <= 2) {
             const std::vector<int> down = opt_.paths == SgmPaths::eight ? std::vector<int>{-1, 0, 1} : std::vector<int>{0};
-            const std::vector<int> up = opt_.paths == SgmPaths::eight ? std::vector<int>{-1, 0, 1}
-                                      : opt_.paths == SgmPaths::four ? std::vector<int>{0}
-                                                                     : std::vector<int>{};
+            const std::vector<int> up = down;  // 8 or 4 paths: 3-way runs match_three_way
             sum2_.resize(sum_.size());
             parallel_for(pool, 2, [&](std::size_t a, std::size_t b) {
                 for (std::size_t j = a; j < b; ++j) {
@@ -392,7 +390,6 @@ private:
         }
         aggregate_rows<Simd>(pool);
         aggregate_band<Simd>(0, 1, pool);
-        if (opt_.paths == SgmPaths::three_way) return;
         aggregate_band<Simd>(0, -1, pool);
         if (opt_.paths == SgmPaths::four) return;
         aggregate_band<Simd>(1, 1, pool);
@@ -461,11 +458,17 @@ private:
 
     // 3-way (left->right, right->left, top->bottom) in one pass over the rows, as OpenCV's
     // MODE_SGBM_3WAY: no path looks up, so row y is final once row y - 1's vertical L is known, and
-    // only a few rows of costs and sums exist at a time (they stay in L2 instead of streaming three
-    // H*W*D volumes through memory). Two stages: the producer makes a row's costs and both horizontal
-    // paths, the consumer adds the vertical path and selects. With two threads they run as a pipeline
-    // over a ring of rows; the results do not depend on who runs a stage, since each stage visits the
-    // rows in order and the consumer's state (the vertical L) has one owner at a time.
+    // only a few rows of costs and sums exist at a time (they stay in cache instead of streaming three
+    // H*W*D volumes through memory). Stage 1 of a row (its costs and both horizontal paths) depends on
+    // nothing else; stage 2 (the vertical path and select) must take the rows in order. With a pool,
+    // two threads share a ring of rows: either claims the next stage-1 row, and whichever holds the
+    // stage-2 lock advances stage 2 over the rows that are ready. Every row is computed the same way
+    // whoever runs it, so the result does not depend on the thread count or the schedule.
+    struct ThreeWayScratch {  // one per thread running stage 1
+        std::vector<std::uint8_t> padded;
+        std::vector<std::uint64_t> cl, cr, rev;
+        std::vector<std::uint16_t> hbuf;
+    };
     template <bool Simd>
     void match_three_way(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, Image<float>& out, ThreadPool* pool)
     {
@@ -474,7 +477,9 @@ private:
         const bool keep = opt_.keep_volumes;
         if (!census) bt_cost(left, right, pool);  // BT's box sum spans rows: its volume is made first
         const bool two = pool && pool->size() >= 2;
-        const std::size_t ring = two ? 4 : 1;
+        // Rows in flight: one without a pool; with one, about 1 MiB of costs and sums, so a thread
+        // that is descheduled for a while does not stall the other at once.
+        const std::size_t ring = two ? std::clamp<std::size_t>((std::size_t(1) << 20) / (4 * row), 4, 32) : 1;
         tw_cost_.resize(census ? ring * row : 0);
         tw_sum_.resize(ring * row);
         if (tw_v_.size() != 2 * w_ * dp) tw_v_.assign(2 * w_ * dp, detail::sgm_inf);  // the d = -1, D padding stays infinite
@@ -482,21 +487,20 @@ private:
         const auto p1 = std::uint16_t(p1_), p2 = std::uint16_t(p2_);
         const int rx = opt_.census_radius_x, ry = opt_.census_radius_y;
 
-        std::vector<std::uint8_t> padded;
-        std::vector<std::uint64_t> cl(census ? w_ : 0), cr(census ? w_ : 0), rev;
-        std::vector<std::uint16_t> hbuf(2 * dp, detail::sgm_inf);
         auto cost_row = [&](std::size_t y) { return census ? tw_cost_.data() + (y % ring) * row : cost_at(y, 0); };
-        auto produce = [&](std::size_t y) {
+        auto produce = [&](std::size_t y, ThreeWayScratch& sc) {
             std::uint16_t* c = cost_row(y);
             std::uint16_t* s = tw_sum_.data() + (y % ring) * row;
             if (census) {
-                detail::census_row(left.data, w_, h_, left.stride, rx, ry, y, cl.data(), padded);
-                detail::census_row(right.data, w_, h_, right.stride, rx, ry, y, cr.data(), padded);
-                detail::census_cost_row(cl.data(), cr.data(), w_, std::size_t(opt_.min_disparity), d_, c, rev);
+                sc.cl.resize(w_), sc.cr.resize(w_);
+                detail::census_row(left.data, w_, h_, left.stride, rx, ry, y, sc.cl.data(), sc.padded);
+                detail::census_row(right.data, w_, h_, right.stride, rx, ry, y, sc.cr.data(), sc.padded);
+                detail::census_cost_row(sc.cl.data(), sc.cr.data(), w_, std::size_t(opt_.min_disparity), d_, c, sc.rev);
                 if (keep) std::copy(c, c + row, cost_at(y, 0));
             }
-            std::uint16_t* a = hbuf.data() + 1;
-            std::uint16_t* b = hbuf.data() + dp + 1;
+            if (sc.hbuf.size() != 2 * dp) sc.hbuf.assign(2 * dp, detail::sgm_inf);
+            std::uint16_t* a = sc.hbuf.data() + 1;
+            std::uint16_t* b = sc.hbuf.data() + dp + 1;
             std::uint16_t mn = detail::sgm_start<false>(c, a, s, d_);
             for (std::size_t x = 1; x < w_; ++x) {
                 mn = step<Simd, false>(a, mn, c + x * d_, b, s + x * d_, d_, p1, p2);
@@ -508,7 +512,6 @@ private:
                 std::swap(a, b);
             }
         };
-        std::vector<std::uint16_t> rev_cost, rev_d;
         auto consume = [&](std::size_t y) {
             const std::uint16_t* c = cost_row(y);
             std::uint16_t* s = tw_sum_.data() + (y % ring) * row;
@@ -520,57 +523,54 @@ private:
                 else tw_vmin_[x] = step<Simd, true>(lq + x * dp, tw_vmin_[x], c + x * d_, lv + x * dp, s + x * d_, d_, p1, p2);
             }
             if (keep) std::copy(s, s + row, sum_at(y, 0));
-            select_row<Simd>(s, &out(y, 0), rev_cost, rev_d);
+            select_row<Simd>(s, &out(y, 0), tw_rev_cost_, tw_rev_d_);
         };
 
         if (!two) {
-            for (std::size_t y = 0; y < h_; ++y) produce(y), consume(y);
+            for (std::size_t y = 0; y < h_; ++y) produce(y, tw_scratch_[0]), consume(y);
             return;
         }
-        // produced: rows whose stage 1 is done; consumed: rows whose stage 2 is done. A producer that
-        // finds the ring full runs the oldest row's stage 2 itself, so the pipeline never waits on a
-        // thread that has not started (the pool may run both chunks on one thread).
-        std::atomic<std::size_t> produced{0}, consumed{0};
+        // claimed: rows given to stage 1; ready[slot] = y + 1 once row y's stage 1 is done; consumed:
+        // rows through stage 2. Every change bumps `progress`, which an idle thread waits on, so no
+        // wake-up is lost. Neither thread ever waits for the other to start: one alone does all rows
+        // (the pool may run both chunks on one thread).
+        std::atomic<std::size_t> claimed{0}, consumed{0};
+        std::atomic<std::uint32_t> progress{0};
+        std::vector<std::atomic<std::size_t>> ready(ring);
+        for (auto& r : ready) r.store(0, std::memory_order_relaxed);
         std::mutex stage2;
-        auto consume_next = [&](std::size_t limit) {  // under stage2: one row, if one below `limit` is ready
-            const std::size_t c = consumed.load(std::memory_order_acquire);
-            if (c >= limit || c >= produced.load(std::memory_order_acquire)) return false;
-            consume(c);
-            consumed.store(c + 1, std::memory_order_release);
-            consumed.notify_all();
-            return true;
+        auto bump = [&] {
+            progress.fetch_add(1, std::memory_order_release);
+            progress.notify_all();
         };
         parallel_for(pool, 2, [&](std::size_t j0, std::size_t j1) {
             for (std::size_t j = j0; j < j1; ++j) {
-                if (j == 0) {
-                    for (std::size_t y = 0; y < h_; ++y) {
-                        for (;;) {
-                            const std::size_t c = consumed.load(std::memory_order_acquire);
-                            if (y - c < ring) break;
-                            if (stage2.try_lock()) {
-                                consume_next(y + 1 - ring);
-                                stage2.unlock();
-                            } else {
-                                consumed.wait(c, std::memory_order_acquire);
-                            }
-                        }
-                        produce(y);
-                        produced.store(y + 1, std::memory_order_release);
-                        produced.notify_all();
-                    }
-                }
-                // Both chunks finish the remaining rows.
                 for (;;) {
+                    const std::uint32_t seen = progress.load(std::memory_order_acquire);
+                    bool did = false;
+                    if (stage2.try_lock()) {
+                        for (;;) {
+                            const std::size_t c = consumed.load(std::memory_order_relaxed);
+                            if (c == h_ || ready[c % ring].load(std::memory_order_acquire) != c + 1) break;
+                            consume(c);
+                            consumed.store(c + 1, std::memory_order_release);
+                            bump();
+                            did = true;
+                        }
+                        stage2.unlock();
+                    }
                     const std::size_t c = consumed.load(std::memory_order_acquire);
                     if (c == h_) break;
-                    const std::size_t p = produced.load(std::memory_order_acquire);
-                    if (p <= c) {
-                        produced.wait(p, std::memory_order_acquire);
+                    std::size_t y = claimed.load(std::memory_order_relaxed);
+                    if (y < h_ && y < c + ring) {
+                        if (claimed.compare_exchange_strong(y, y + 1, std::memory_order_acq_rel)) {
+                            produce(y, tw_scratch_[j]);
+                            ready[y % ring].store(y + 1, std::memory_order_release);
+                            bump();
+                        }
                         continue;
                     }
-                    std::lock_guard lock(stage2);
-                    while (consume_next(h_)) {
-                    }
+                    if (!did) progress.wait(seen, std::memory_order_acquire);
                 }
             }
         });
@@ -586,6 +586,8 @@ private:
     std::vector<std::uint16_t> sweep_rows_[2], sweep_min_[2];       // per sweep: L of the previous row, per path
     std::vector<std::uint16_t> tw_cost_, tw_sum_;  // 3-way: (ring, W, D) costs and sums of the rows in flight
     std::vector<std::uint16_t> tw_v_, tw_vmin_;    // 3-way: (2, W, D + 2) vertical L of the last two rows, (W) minima of the last
+    std::vector<std::uint16_t> tw_rev_cost_, tw_rev_d_;  // 3-way: (W + D) select's right-view winners
+    ThreeWayScratch tw_scratch_[2];                // 3-way: stage-1 scratch of each thread
     SpeckleScratch speckles_;                          // speckle filter regions
     Image<std::uint8_t> mirror_l_, mirror_r_;          // match_right's mirrored pair
 };
