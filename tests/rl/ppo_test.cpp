@@ -16,33 +16,35 @@ rl::PpoConfig pendulum_config()
 {
     rl::PpoConfig cfg;  // bench/ppo_pendulum's settings
     cfg.n_steps = 256;
-    cfg.batch_size = 256;
+    cfg.batch_size = 64;
     cfg.n_epochs = 5;
-    cfg.gamma = 0.9;
-    cfg.learning_rate = 1e-3;
+    cfg.gamma = 0.95;
+    cfg.learning_rate = 2e-3;
     cfg.weight_decay = 0.0;
-    cfg.log_std_init = -0.5;
+    cfg.log_std_init = 1.0;
+    cfg.normalize_rewards = true;
     return cfg;
 }
 }  // namespace
 
-TEST_CASE("Ppo: a short run on Pendulum improves the deterministic return")
+TEST_CASE("Ppo: bench/ppo_pendulum's settings solve Pendulum (deterministic return >= -200) within 40k steps")
 {
     rl::Ppo<3, 1> ppo(pendulum_config(), 1000);
     std::vector<rl::Pendulum> envs(8);
-    const double before = ppo.evaluate(rl::Pendulum{}, 10, 77);
+    const double before = ppo.evaluate(rl::Pendulum{}, 100, 77);
+    double after = before;
     std::size_t updates = 0;
-    ppo.learn(envs, 120'000, [&](const rl::PpoStats& st) {
+    ppo.learn(envs, 40'960, [&](const rl::PpoStats& st) {
         ++updates;
         CHECK(std::isfinite(st.policy_loss));
         CHECK(std::isfinite(st.value_loss));
-        return true;
+        after = ppo.evaluate(rl::Pendulum{}, 100, 77);
+        return after < -200;
     });
-    const double after = ppo.evaluate(rl::Pendulum{}, 10, 77);
     MESSAGE("Pendulum return " << before << " -> " << after << " after " << ppo.stats().steps << " steps");
-    CHECK(updates == 120'000 / (256 * 8));
     CHECK(ppo.stats().steps == updates * 256 * 8);
-    CHECK(after > before + 400);  // bench/ppo_pendulum: about -1200 -> -500 by 115k steps
+    CHECK(before < -1000);  // the untrained policy (a near-zero torque) does not swing up
+    CHECK(after >= -200);   // bench/ppo_pendulum: 50 seeds all solve within 22.5k steps
 }
 
 TEST_CASE("Ppo: one seed fixes the run")
