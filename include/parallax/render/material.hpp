@@ -63,6 +63,49 @@ inline float fractal_noise(float s, float t, std::uint32_t seed, int octaves, fl
     return sum / total;
 }
 
+// fractal_noise on one batch of points, one point per lane (x, y in cells, octaves an integer as
+// float, two_footprint = 2 x footprint). Lanes whose octaves are 0 come out as NaN (0 / 0); callers
+// mask them off.
+template <class Arch>
+inline xsimd::batch<float, Arch> fractal_noise_batch(xsimd::batch<float, Arch> x, xsimd::batch<float, Arch> y,
+                                                     xsimd::batch<std::uint32_t, Arch> seed, xsimd::batch<float, Arch> octaves,
+                                                     xsimd::batch<float, Arch> cell, xsimd::batch<float, Arch> two_footprint) noexcept
+{
+    using B = xsimd::batch<float, Arch>;
+    using U = xsimd::batch<std::uint32_t, Arch>;
+    using I = xsimd::batch<std::int32_t, Arch>;
+    const auto lattice = [](U h) {
+        h = (h ^ (h >> 15)) * U(0x2C1B3C6Du);
+        h ^= h >> 12;
+        return xsimd::to_float(xsimd::bitwise_cast<I>(h >> 8)) * B(0x1.0p-24f);  // h >> 8 < 2^24: exact
+    };
+    const B zero(0.f), half(0.5f), two(2.f), three(3.f);
+    B sum = zero, total = zero, amplitude(1.f);
+    for (int o = 0;; ++o) {
+        auto keep = B(float(o)) < octaves;
+        if (o > 0) keep = keep & (cell >= two_footprint);
+        if (xsimd::none(keep)) break;  // octaves are kept as a prefix: none later either
+        const B fx = xsimd::floor(x), fy = xsimd::floor(y);
+        B tx = x - fx, ty = y - fy;
+        tx = tx * tx * (three - two * tx);
+        ty = ty * ty * (three - two * ty);
+        const U ix = xsimd::bitwise_cast<U>(xsimd::to_int(fx)), iy = xsimd::bitwise_cast<U>(xsimd::to_int(fy));
+        const U so = seed + U(std::uint32_t(o) * 0x9E3779B9u);
+        const U kx = ix * U(0x8DA6B343u), kx1 = kx + U(0x8DA6B343u);
+        const U ky = (iy * U(0xD8163841u)) ^ so, ky1 = ((iy + U(1u)) * U(0xD8163841u)) ^ so;
+        const B a = lattice(kx ^ ky), b = lattice(kx1 ^ ky), c = lattice(kx ^ ky1), d = lattice(kx1 ^ ky1);
+        const B ab = a + tx * (b - a);
+        const B v = ab + ty * ((c + tx * (d - c)) - ab);
+        sum = xsimd::select(keep, sum + amplitude * v, sum);
+        total = xsimd::select(keep, total + amplitude, total);
+        amplitude *= half;
+        x *= two;
+        y *= two;
+        cell *= half;
+    }
+    return sum / total;
+}
+
 // fractal_noise over n points at once, one point per SIMD lane (Arch = xsimd::unavailable: the
 // scalar reference above). The arrays are (n rounded up to 16): lanes past n are computed and ignored.
 // two_footprint is 2 x footprint, octaves an integer as float.
@@ -76,43 +119,12 @@ inline void fractal_noise_span(const float* s, const float* t, const std::uint32
     } else {
         using B = xsimd::batch<float, Arch>;
         using U = xsimd::batch<std::uint32_t, Arch>;
-        using I = xsimd::batch<std::int32_t, Arch>;
         static_assert(B::size <= 16, "parallax::render::fractal_noise_span: batches wider than 16 lanes overrun the padding");
-        const auto lattice = [](U h) {
-            h = (h ^ (h >> 15)) * U(0x2C1B3C6Du);
-            h ^= h >> 12;
-            return xsimd::to_float(xsimd::bitwise_cast<I>(h >> 8)) * B(0x1.0p-24f);  // h >> 8 < 2^24: exact
-        };
-        const B zero(0.f), half(0.5f), two(2.f), three(3.f);
-        for (std::size_t i = 0; i < n; i += B::size) {
-            B x = B::load_unaligned(s + i), y = B::load_unaligned(t + i);
-            const U sd = U::load_unaligned(seed + i);
-            const B oct = B::load_unaligned(octaves + i), fp2 = B::load_unaligned(two_footprint + i);
-            B cell = B::load_unaligned(scale + i), sum = zero, total = zero, amplitude(1.f);
-            for (int o = 0;; ++o) {
-                auto keep = B(float(o)) < oct;
-                if (o > 0) keep = keep & (cell >= fp2);
-                if (xsimd::none(keep)) break;  // octaves are kept as a prefix: none later either
-                const B fx = xsimd::floor(x), fy = xsimd::floor(y);
-                B tx = x - fx, ty = y - fy;
-                tx = tx * tx * (three - two * tx);
-                ty = ty * ty * (three - two * ty);
-                const U ix = xsimd::bitwise_cast<U>(xsimd::to_int(fx)), iy = xsimd::bitwise_cast<U>(xsimd::to_int(fy));
-                const U so = sd + U(std::uint32_t(o) * 0x9E3779B9u);
-                const U kx = ix * U(0x8DA6B343u), kx1 = kx + U(0x8DA6B343u);
-                const U ky = (iy * U(0xD8163841u)) ^ so, ky1 = ((iy + U(1u)) * U(0xD8163841u)) ^ so;
-                const B a = lattice(kx ^ ky), b = lattice(kx1 ^ ky), c = lattice(kx ^ ky1), d = lattice(kx1 ^ ky1);
-                const B ab = a + tx * (b - a);
-                const B v = ab + ty * ((c + tx * (d - c)) - ab);
-                sum = xsimd::select(keep, sum + amplitude * v, sum);
-                total = xsimd::select(keep, total + amplitude, total);
-                amplitude *= half;
-                x *= two;
-                y *= two;
-                cell *= half;
-            }
-            (sum / total).store_unaligned(out + i);
-        }
+        for (std::size_t i = 0; i < n; i += B::size)
+            fractal_noise_batch<Arch>(B::load_unaligned(s + i), B::load_unaligned(t + i), U::load_unaligned(seed + i),
+                                      B::load_unaligned(octaves + i), B::load_unaligned(scale + i),
+                                      B::load_unaligned(two_footprint + i))
+                .store_unaligned(out + i);
     }
 }
 }  // namespace detail

@@ -317,6 +317,12 @@ struct ShadedSpan {
     alignas(64) float ndr[cap], ndg[cap], ndb[cap];
     alignas(64) std::uint32_t nseed[cap], ndst[cap];
     alignas(64) std::int32_t qr[cap], qg[cap], qb[cap];  // colour as bytes (to_bytes)
+    // The SIMD path's surface constants per sample, written once per run of one triangle: colour
+    // and colour2 under the sample's light, texture axes (0: x y, 1: x z, 2: y z), 1 / scale, noise
+    // cell, octaves (0: no noise), checker (1) or not (0), noise seed.
+    alignas(64) float l1r[cap], l1g[cap], l1b[cap], l2r[cap], l2g[cap], l2b[cap];
+    alignas(64) float axis[cap], inv_scale[cap], cell[cap], octaves[cap], checker[cap];
+    alignas(64) std::uint32_t seed[cap];
 };
 
 // What shading needs of the frame: camera, rays and the texture footprint.
@@ -328,11 +334,11 @@ struct ShadeFrame {
     float inv_f;               // metres per output pixel at unit depth
 };
 
-// Shades raster samples (x0 .. x0 + n - 1, y) into `out` (n <= span_samples); the same results as
-// shade_sample per sample, up to rounding (lighting is folded into the colours before the blend).
+// shade_span's scalar reference: per-sample classification, the noise samples compacted into one
+// fractal_noise_span call.
 template <class Arch>
-inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuffers& buf, int y, int x0, int n,
-                       ShadedSpan& out) noexcept
+inline void shade_span_reference(const Scene& scene, const ShadeFrame& f, const RasterBuffers& buf, int y, int x0, int n,
+                                 ShadedSpan& out) noexcept
 {
     const std::size_t row = std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
     const float* PARALLAX_RESTRICT iz = buf.inv_depth.data() + row;
@@ -431,6 +437,161 @@ inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuff
         out.r[i] += w * out.ndr[k];
         out.g[i] += w * out.ndg[k];
         out.b[i] += w * out.ndb[k];
+    }
+}
+
+// Shades raster samples (x0 .. x0 + n - 1, y) into `out` (n <= span_samples); the same results as
+// shade_sample per sample, up to rounding (lighting is folded into the colours before the blend).
+// The scalar part walks runs of one triangle and stores that triangle's constants for the run's
+// samples with a few vector stores (per sample only where the normal varies); texture, noise, sky
+// and blend then run over the whole span in batches.
+template <class Arch>
+inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuffers& buf, int y, int x0, int n,
+                       ShadedSpan& out) noexcept
+{
+    if constexpr (std::is_same_v<Arch, xsimd::unavailable>) {
+        shade_span_reference<Arch>(scene, f, buf, y, x0, n, out);
+    } else {
+        using B = xsimd::batch<float, Arch>;
+        using U = xsimd::batch<std::uint32_t, Arch>;
+        using I = xsimd::batch<std::int32_t, Arch>;
+        static_assert(B::size <= 16, "parallax::render::shade_span: batches wider than 16 lanes overrun the padding");
+        const std::size_t row = std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
+        const float* PARALLAX_RESTRICT iz = buf.inv_depth.data() + row;
+        const std::uint32_t* PARALLAX_RESTRICT ids = buf.triangle.data() + row;
+        for (int i = 0; i < n; ++i) out.z[i] = 1.f / iz[i];  // 1 / 0 = +inf: sky
+        const Eigen::Vector3f ray0 = f.rotation * Eigen::Vector3f((float(x0) - f.cx) / f.fx, (float(y) - f.cy) / f.fy, 1.f);
+        {  // world points eye + z ray, ray = ray0 + i step: plain loops the compiler vectorizes
+            const float ex = f.eye.x(), ey = f.eye.y(), ez = f.eye.z(), rx = ray0.x(), ry = ray0.y(), rz = ray0.z();
+            const float sx = f.step.x(), sy = f.step.y(), sz = f.step.z();
+            for (int i = 0; i < n; ++i) {
+                const float fi = float(i), z = out.z[i];
+                out.px[i] = ex + z * (rx + fi * sx);
+                out.py[i] = ey + z * (ry + fi * sy);
+                out.pz[i] = ez + z * (rz + fi * sz);
+            }
+        }
+        const Lighting& light = scene.lighting;
+        const auto& triangles = scene.triangles();
+        const auto& materials = scene.materials();
+        const auto& positions = scene.positions();
+        const auto& normals = scene.normals();
+        // Constants of the last triangle seen, kept across the sky or other triangles between runs.
+        std::uint32_t last = Scene::no_triangle;
+        const Scene::Triangle* tri = nullptr;
+        const Material* mat = nullptr;
+        bool per_sample = false;  // smooth or two-sided: the normal (and so lighting) varies per sample
+        float axis = 0.f, inv_scale = 1.f, cell = 1.f, octaves = 0.f, checker = 0.f;
+        std::uint32_t seed = 0;
+        Eigen::Vector3f lit1, lit2;
+        auto light_normal = [&](const Eigen::Vector3f& nrm) {
+            const float ax = std::abs(nrm.x()), ay = std::abs(nrm.y()), az = std::abs(nrm.z());
+            axis = (az >= ax && az >= ay) ? 0.f : (ay >= ax ? 1.f : 2.f);
+            const Eigen::Vector3f lit = light.ambient + std::max(0.f, nrm.dot(light.sun_direction)) * light.sun_colour;
+            lit1 = mat->colour.cwiseProduct(lit);
+            lit2 = mat->colour2.cwiseProduct(lit);
+        };
+        for (int i0 = 0; i0 < n;) {
+            const std::uint32_t id = ids[i0];
+            int i1 = i0 + 1;
+            while (i1 < n && ids[i1] == id) ++i1;
+            if (id == Scene::no_triangle) {  // sky: its lanes' constants are never read
+                i0 = i1;
+                continue;
+            }
+            if (id != last) {
+                last = id;
+                tri = &triangles[id];
+                mat = &materials[tri->material];
+                per_sample = tri->smooth || mat->two_sided;
+                inv_scale = 1.f / mat->scale;
+                cell = mat->scale;
+                octaves = mat->texture == Texture::noise ? float(mat->octaves) : 0.f;
+                checker = mat->texture == Texture::checker ? 1.f : 0.f;
+                seed = mat->seed;
+                if (!per_sample) light_normal(tri->normal);
+            }
+            // Whole batches from i0: what spills past i1 is overwritten by the next run or lies in the padding.
+            {
+                const B vi(inv_scale), vc(cell), vo(octaves), vk(checker);
+                const U vs(seed);
+                for (int k = i0; k < i1; k += int(B::size)) {
+                    vi.store_unaligned(out.inv_scale + k);
+                    vc.store_unaligned(out.cell + k);
+                    vo.store_unaligned(out.octaves + k);
+                    vk.store_unaligned(out.checker + k);
+                    vs.store_unaligned(out.seed + k);
+                }
+            }
+            if (!per_sample) {
+                const B va(axis), r1(lit1.x()), g1(lit1.y()), b1(lit1.z()), r2(lit2.x()), g2(lit2.y()), b2(lit2.z());
+                for (int k = i0; k < i1; k += int(B::size)) {
+                    va.store_unaligned(out.axis + k);
+                    r1.store_unaligned(out.l1r + k), g1.store_unaligned(out.l1g + k), b1.store_unaligned(out.l1b + k);
+                    r2.store_unaligned(out.l2r + k), g2.store_unaligned(out.l2g + k), b2.store_unaligned(out.l2b + k);
+                }
+            } else {
+                for (int i = i0; i < i1; ++i) {
+                    Eigen::Vector3f nrm = tri->normal;
+                    if (tri->smooth) {
+                        const Eigen::Vector3f ep = Eigen::Vector3f(out.px[i], out.py[i], out.pz[i]) - positions[tri->v[0]];
+                        const float b1 = std::clamp(tri->g1.dot(ep), 0.f, 1.f);
+                        const float b2 = std::clamp(tri->g2.dot(ep), 0.f, 1.f - b1);
+                        nrm = ((1.f - b1 - b2) * normals[tri->v[0]] + b1 * normals[tri->v[1]] + b2 * normals[tri->v[2]]).normalized();
+                    }
+                    if (mat->two_sided && nrm.dot(ray0 + float(i) * f.step) > 0.f) nrm = -nrm;
+                    light_normal(nrm);
+                    out.axis[i] = axis;
+                    out.l1r[i] = lit1.x(), out.l1g[i] = lit1.y(), out.l1b[i] = lit1.z();
+                    out.l2r[i] = lit2.x(), out.l2g[i] = lit2.y(), out.l2b[i] = lit2.z();
+                }
+            }
+            i0 = i1;
+        }
+        alignas(64) float lane[B::size];
+        for (std::size_t i = 0; i < B::size; ++i) lane[i] = float(i);
+        const B offs = B::load_aligned(lane);
+        const B zero(0.f), one(1.f), two(2.f), inf(std::numeric_limits<float>::infinity()), inv_f(f.inv_f);
+        for (int i = 0; i < n; i += int(B::size)) {
+            const B z = B::load_aligned(out.z + i);
+            const auto sky = z == inf;
+            B r = zero, g = zero, b = zero;
+            if (!xsimd::all(sky)) {
+                const B code = B::load_aligned(out.axis + i);
+                const B px = B::load_aligned(out.px + i), py = B::load_aligned(out.py + i), pz = B::load_aligned(out.pz + i);
+                const B inv = B::load_aligned(out.inv_scale + i);
+                const B s = xsimd::select(code == two, py, px) * inv, t = xsimd::select(code == zero, py, pz) * inv;
+                const B r1 = B::load_aligned(out.l1r + i), g1 = B::load_aligned(out.l1g + i), b1 = B::load_aligned(out.l1b + i);
+                const B r2 = B::load_aligned(out.l2r + i), g2 = B::load_aligned(out.l2g + i), b2 = B::load_aligned(out.l2b + i);
+                const I parity = (xsimd::to_int(xsimd::floor(s)) + xsimd::to_int(xsimd::floor(t))) & I(1);
+                const auto odd = xsimd::bool_cast(parity != I(0)) & (B::load_aligned(out.checker + i) != zero);
+                r = xsimd::select(odd, r2, r1), g = xsimd::select(odd, g2, g1), b = xsimd::select(odd, b2, b1);
+                const B oct = B::load_aligned(out.octaves + i);
+                const auto noisy = (oct > zero) & !sky;
+                if (xsimd::any(noisy)) {
+                    const B w = fractal_noise_batch<Arch>(s, t, U::load_aligned(out.seed + i), oct, B::load_aligned(out.cell + i),
+                                                          two * (z * inv_f));
+                    r = xsimd::select(noisy, xsimd::fma(w, r1 - r2, r2), r);
+                    g = xsimd::select(noisy, xsimd::fma(w, g1 - g2, g2), g);
+                    b = xsimd::select(noisy, xsimd::fma(w, b1 - b2, b2), b);
+                }
+            }
+            if (xsimd::any(sky)) {
+                const B fi = B(float(i)) + offs;
+                const B dx = xsimd::fma(fi, B(f.step.x()), B(ray0.x())), dy = xsimd::fma(fi, B(f.step.y()), B(ray0.y())),
+                        dz = xsimd::fma(fi, B(f.step.z()), B(ray0.z()));
+                B up = dz / xsimd::sqrt(xsimd::fma(dz, dz, xsimd::fma(dy, dy, dx * dx)));
+                up = xsimd::select(up > zero, up, zero);  // select, not min/max, as in raster_triangle
+                up = xsimd::select(up < one, up, one);
+                const B q = xsimd::sqrt(up);
+                const Eigen::Vector3f& h = light.sky_horizon;
+                const Eigen::Vector3f d = light.sky_zenith - light.sky_horizon;
+                r = xsimd::select(sky, xsimd::fma(q, B(d.x()), B(h.x())), r);
+                g = xsimd::select(sky, xsimd::fma(q, B(d.y()), B(h.y())), g);
+                b = xsimd::select(sky, xsimd::fma(q, B(d.z()), B(h.z())), b);
+            }
+            r.store_aligned(out.r + i), g.store_aligned(out.g + i), b.store_aligned(out.b + i);
+        }
     }
 }
 
