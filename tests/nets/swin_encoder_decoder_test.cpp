@@ -62,6 +62,9 @@ TEST_CASE("SwinEncoderDecoder: forward runs, encode + decode == forward, gradien
     w->net.forward(x, 0.0, y, c, eval);
     Tiny::Latent z;
     w->net.encode(x, z, c, eval);
+    std::size_t features = 0;
+    z.visit([&](std::string_view n, const auto& t) { features += t.size(), CHECK(n == "bottleneck"); });
+    CHECK(features == x.batch() * Tiny::Latent::feature_size);
     w->net.decode(z, 0.0, y2, c, eval);
     for (std::size_t i = 0; i < y.size(); ++i) REQUIRE(y[i] == y2[i]);
     Context ctx{Mode::train, nullptr, Rng(5)};

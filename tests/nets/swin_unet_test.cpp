@@ -6,6 +6,7 @@
 
 #include <set>
 #include <string>
+#include <vector>
 
 using namespace parallax;
 
@@ -48,6 +49,11 @@ TEST_CASE("SwinUNet: CPU preset runs at 64x64, encode + decode == forward, both 
     net->forward(x, 1.f, y1, *cache, ctx);
     Net::Latent z;
     net->encode(x, z, *cache, ctx);
+    std::size_t features = 0;
+    std::vector<std::string> names;
+    z.visit([&](std::string_view n, const auto& t) { features += t.size(), names.emplace_back(n); });
+    CHECK(features == x.batch() * Net::Latent::feature_size);
+    CHECK(names == std::vector<std::string>{"bottleneck", "skip3", "skip2", "skip1", "image"});
     net->decode(z, 0.f, y2, *cache, ctx);
     double diff = 0;
     for (std::size_t i = 0; i < y0.size(); ++i) {

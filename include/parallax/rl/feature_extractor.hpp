@@ -131,17 +131,7 @@ private:
             using S = typename std::remove_cvref_t<decltype(t)>::shape;
             out = std::copy_n(t.sample(b), S::size, out);
         };
-        if constexpr (requires { z.visit([](std::string_view, const auto&) {}); }) {
-            z.visit([&](std::string_view, const auto& t) { put(t); });
-        } else {  // the Swin nets: bottleneck, skip3, skip2, skip1 and the raw image for the U-Net
-            put(z.bottleneck);
-            if constexpr (Net::has_skips) {
-                put(z.skip3);
-                put(z.skip2);
-                put(z.skip1);
-                put(z.image);
-            }
-        }
+        z.visit([&](std::string_view, const auto& t) { put(t); });
     }
 
     typename Net::Cache cache_;

@@ -22,6 +22,7 @@
 #include "parallax/nets/sequential.hpp"
 
 #include <array>
+#include <string_view>
 #include <utility>
 
 namespace parallax {
@@ -137,6 +138,26 @@ struct SwinNet {
         Tensor<S2, T> skip3;       // input of stage 2
         Tensor<InShape, T> image;  // the raw image, for the head's skip
         static constexpr std::size_t feature_size = Skips ? S3::size + S0::size + S1::size + S2::size + InShape::size : S3::size;
+
+        std::size_t batch() const noexcept { return bottleneck.batch(); }
+        // f(name, tensor) in feature order: bottleneck, then the U-Net's skips from deep to shallow and the image.
+        template <class F>
+        void visit(F&& f) { visit_all(*this, f); }
+        template <class F>
+        void visit(F&& f) const { visit_all(*this, f); }
+
+    private:
+        template <class Self, class F>
+        static void visit_all(Self& z, F& f)
+        {
+            f(std::string_view("bottleneck"), z.bottleneck);
+            if constexpr (Skips) {
+                f(std::string_view("skip3"), z.skip3);
+                f(std::string_view("skip2"), z.skip2);
+                f(std::string_view("skip1"), z.skip1);
+                f(std::string_view("image"), z.image);
+            }
+        }
     };
 
     struct Cache {
