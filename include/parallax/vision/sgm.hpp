@@ -414,45 +414,57 @@ private:
     template <bool Simd>
     void select_row(const std::uint16_t* srow, float* o, std::vector<std::uint16_t>& rev_cost, std::vector<std::uint16_t>& rev_d) const
     {
-        const int dmin = opt_.min_disparity;
-        const std::size_t x_valid = std::size_t(dmin + opt_.num_disparities - 1);
+        select_begin(rev_cost, rev_d);
+        for (std::size_t x = 0; x < w_; ++x) select_pixel<Simd>(x, srow + x * d_, o, rev_cost, rev_d);
+        select_end(o, rev_cost, rev_d);
+    }
+    void select_begin(std::vector<std::uint16_t>& rev_cost, std::vector<std::uint16_t>& rev_d) const
+    {
         rev_cost.resize(w_ + d_), rev_d.resize(w_ + d_);
         std::fill(rev_cost.begin(), rev_cost.end(), detail::sgm_inf);
-        for (std::size_t x = 0; x < w_; ++x) {
-            const std::uint16_t* sp = srow + x * d_;
-            // Candidates d = 0..n-1 land on right pixels x - dmin - d >= 0.
-            if (x >= std::size_t(dmin)) {
-                const std::size_t n = std::min(d_, x - std::size_t(dmin) + 1), at = w_ - 1 - (x - std::size_t(dmin));
-                if constexpr (Simd) detail::sgm_track_right_simd(sp, n, rev_cost.data() + at, rev_d.data() + at);
-                else detail::sgm_track_right_scalar(sp, n, rev_cost.data() + at, rev_d.data() + at);
-            }
-            o[x] = invalid_disparity;
-            if (x < x_valid) continue;
-            const auto win = Simd ? detail::sgm_winner_simd(sp, d_, opt_.uniqueness) : detail::sgm_winner_scalar(sp, d_, opt_.uniqueness);
-            if (!win.unique) continue;
-            const std::size_t best = win.d;
-            float disp = float(dmin) + float(best);
-            if (opt_.subpixel && best > 0 && best + 1 < d_) {
-                const int a = sp[best - 1], b = sp[best], c = sp[best + 1];
-                const int denom = std::max(a + c - 2 * b, 1);
-                disp += float(a - c) / float(2 * denom);
-            }
-            o[x] = disp;
+    }
+    // Pixels in increasing x (ties in the right view keep the smaller x).
+    template <bool Simd>
+    void select_pixel(std::size_t x, const std::uint16_t* sp, float* o, std::vector<std::uint16_t>& rev_cost, std::vector<std::uint16_t>& rev_d) const
+    {
+        const int dmin = opt_.min_disparity;
+        const std::size_t x_valid = std::size_t(dmin + opt_.num_disparities - 1);
+        // Candidates d = 0..n-1 land on right pixels x - dmin - d >= 0.
+        if (x >= std::size_t(dmin)) {
+            const std::size_t n = std::min(d_, x - std::size_t(dmin) + 1), at = w_ - 1 - (x - std::size_t(dmin));
+            if constexpr (Simd) detail::sgm_track_right_simd(sp, n, rev_cost.data() + at, rev_d.data() + at);
+            else detail::sgm_track_right_scalar(sp, n, rev_cost.data() + at, rev_d.data() + at);
         }
-        if (opt_.lr_max_diff >= 0) {
-            for (std::size_t x = x_valid; x < w_; ++x) {
-                if (!valid_disparity(o[x])) continue;
-                // A sub-pixel disparity lies between two right pixels: it is consistent when either
-                // of them agrees (OpenCV rounds both ways too), so rounding cannot reject a match.
-                const int lo = int(o[x]), hi = lo + (float(lo) < o[x]);
-                auto disagrees = [&](int di) {
-                    const std::ptrdiff_t xr = std::ptrdiff_t(x) - di;
-                    if (xr < 0) return false;
-                    const std::size_t at = w_ - 1 - std::size_t(xr);
-                    return rev_cost[at] != detail::sgm_inf && std::abs(dmin + int(rev_d[at]) - di) > opt_.lr_max_diff;
-                };
-                if (disagrees(lo) && disagrees(hi)) o[x] = invalid_disparity;
-            }
+        o[x] = invalid_disparity;
+        if (x < x_valid) return;
+        const auto win = Simd ? detail::sgm_winner_simd(sp, d_, opt_.uniqueness) : detail::sgm_winner_scalar(sp, d_, opt_.uniqueness);
+        if (!win.unique) return;
+        const std::size_t best = win.d;
+        float disp = float(dmin) + float(best);
+        if (opt_.subpixel && best > 0 && best + 1 < d_) {
+            const int a = sp[best - 1], b = sp[best], c = sp[best + 1];
+            const int denom = std::max(a + c - 2 * b, 1);
+            disp += float(a - c) / float(2 * denom);
+        }
+        o[x] = disp;
+    }
+    // The left-right check, once the row's right-view winners are complete.
+    void select_end(float* o, const std::vector<std::uint16_t>& rev_cost, const std::vector<std::uint16_t>& rev_d) const
+    {
+        if (opt_.lr_max_diff < 0) return;
+        const int dmin = opt_.min_disparity;
+        for (std::size_t x = std::size_t(dmin + opt_.num_disparities - 1); x < w_; ++x) {
+            if (!valid_disparity(o[x])) continue;
+            // A sub-pixel disparity lies between two right pixels: it is consistent when either
+            // of them agrees (OpenCV rounds both ways too), so rounding cannot reject a match.
+            const int lo = int(o[x]), hi = lo + (float(lo) < o[x]);
+            auto disagrees = [&](int di) {
+                const std::ptrdiff_t xr = std::ptrdiff_t(x) - di;
+                if (xr < 0) return false;
+                const std::size_t at = w_ - 1 - std::size_t(xr);
+                return rev_cost[at] != detail::sgm_inf && std::abs(dmin + int(rev_d[at]) - di) > opt_.lr_max_diff;
+            };
+            if (disagrees(lo) && disagrees(hi)) o[x] = invalid_disparity;
         }
     }
 
@@ -498,18 +510,26 @@ private:
                 detail::census_cost_row(sc.cl.data(), sc.cr.data(), w_, std::size_t(opt_.min_disparity), d_, c, sc.rev);
                 if (keep) std::copy(c, c + row, cost_at(y, 0));
             }
-            if (sc.hbuf.size() != 2 * dp) sc.hbuf.assign(2 * dp, detail::sgm_inf);
+            // Left->right and right->left in the same loop: each path is a chain of dependent steps
+            // (L and its minimum feed the next pixel), so two chains give the core independent work.
+            // Iteration i is pixel i of one and W-1-i of the other; whichever reaches a pixel first
+            // writes its sum, the other adds (saturating adds of non-negative terms commute, so the
+            // sums are those of two separate passes, bit for bit).
+            if (sc.hbuf.size() != 4 * dp) sc.hbuf.assign(4 * dp, detail::sgm_inf);
             std::uint16_t* a = sc.hbuf.data() + 1;
             std::uint16_t* b = sc.hbuf.data() + dp + 1;
+            std::uint16_t* e = sc.hbuf.data() + 2 * dp + 1;
+            std::uint16_t* f = sc.hbuf.data() + 3 * dp + 1;
+            const std::size_t last = w_ - 1;
             std::uint16_t mn = detail::sgm_start<false>(c, a, s, d_);
-            for (std::size_t x = 1; x < w_; ++x) {
-                mn = step<Simd, false>(a, mn, c + x * d_, b, s + x * d_, d_, p1, p2);
-                std::swap(a, b);
-            }
-            mn = detail::sgm_start<true>(c + (w_ - 1) * d_, a, s + (w_ - 1) * d_, d_);
-            for (std::size_t x = w_ - 1; x-- > 0;) {
-                mn = step<Simd, true>(a, mn, c + x * d_, b, s + x * d_, d_, p1, p2);
-                std::swap(a, b);
+            std::uint16_t mr = last == 0 ? detail::sgm_start<true>(c, e, s, d_) : detail::sgm_start<false>(c + last * d_, e, s + last * d_, d_);
+            for (std::size_t i = 1; i < w_; ++i) {
+                const std::size_t xr = last - i;
+                mn = 2 * i > last ? step<Simd, true>(a, mn, c + i * d_, b, s + i * d_, d_, p1, p2)
+                                  : step<Simd, false>(a, mn, c + i * d_, b, s + i * d_, d_, p1, p2);
+                mr = 2 * i >= last ? step<Simd, true>(e, mr, c + xr * d_, f, s + xr * d_, d_, p1, p2)
+                                   : step<Simd, false>(e, mr, c + xr * d_, f, s + xr * d_, d_, p1, p2);
+                std::swap(a, b), std::swap(e, f);
             }
         };
         auto consume = [&](std::size_t y) {
@@ -518,12 +538,16 @@ private:
             // Two rows of vertical L by parity: the step reads L(q, d +- 1) after writing L(p, d - 1).
             std::uint16_t* lv = tw_v_.data() + (y & 1) * w_ * dp + 1;
             const std::uint16_t* lq = tw_v_.data() + ((y + 1) & 1) * w_ * dp + 1;
+            // Each pixel is selected right after its last path, while its sums are in L1.
+            float* o = &out(y, 0);
+            select_begin(tw_rev_cost_, tw_rev_d_);
             for (std::size_t x = 0; x < w_; ++x) {
                 if (y == 0) tw_vmin_[x] = detail::sgm_start<true>(c + x * d_, lv + x * dp, s + x * d_, d_);
                 else tw_vmin_[x] = step<Simd, true>(lq + x * dp, tw_vmin_[x], c + x * d_, lv + x * dp, s + x * d_, d_, p1, p2);
+                select_pixel<Simd>(x, s + x * d_, o, tw_rev_cost_, tw_rev_d_);
             }
+            select_end(o, tw_rev_cost_, tw_rev_d_);
             if (keep) std::copy(s, s + row, sum_at(y, 0));
-            select_row<Simd>(s, &out(y, 0), tw_rev_cost_, tw_rev_d_);
         };
 
         if (!two) {
