@@ -81,7 +81,7 @@ int main(int argc, char** argv)
     std::printf("# OpenCV baseline not compiled in (headers not found): build with bench/stereo/run.sh\n");
 #endif
     const int nd = 64;
-    const int runs = 7;
+    const int runs = 11;
     struct Size {
         std::size_t w, h;
     };
