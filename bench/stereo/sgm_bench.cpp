@@ -4,6 +4,7 @@
 //
 // Time: the median of several runs with the same thread count for both; the runs of all matchers are
 // interleaved (one run of each per round), so load from other processes falls on all of them alike.
+// "cpu" is the process CPU time of a run (all threads), less sensitive to that load than wall time.
 // Accuracy is printed on two footings, because the matchers trade density for precision differently:
 //   "bad>1/bad>3": unmatched pixels count as bad (KITTI/Middlebury style; favours dense output).
 //   "matched: err>1/err>3": errors among the pixels the matcher kept, with its density beside it.
@@ -28,6 +29,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <functional>
 #include <string>
 #include <vector>
@@ -175,18 +177,29 @@ int main(int argc, char** argv)
 
         // Time on the first pair: a warm-up run of each, then `runs` rounds of one run of each.
         std::vector<Image<float>> out(ms.size());
-        std::vector<std::vector<double>> times(ms.size());
+        // CPU time of the whole process (all threads, OpenCV's included) beside wall time: on a shared
+        // machine wall time also counts waits for a core, CPU time shows the work.
+        auto cpu_now = [] {
+            timespec ts{};
+            clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+            return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+        };
+        std::vector<std::vector<double>> times(ms.size()), cpus(ms.size());
         for (std::size_t m = 0; m < ms.size(); ++m) ms[m].run(pair, out[m]);
         for (int r = 0; r < runs; ++r)
             for (std::size_t m = 0; m < ms.size(); ++m) {
+                const double c0 = cpu_now();
                 const auto t0 = std::chrono::steady_clock::now();
                 ms[m].run(pair, out[m]);
                 times[m].push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+                cpus[m].push_back(cpu_now() - c0);
             }
-        std::vector<double> median(ms.size());
+        std::vector<double> median(ms.size()), median_cpu(ms.size());
         for (std::size_t m = 0; m < ms.size(); ++m) {
             std::sort(times[m].begin(), times[m].end());
+            std::sort(cpus[m].begin(), cpus[m].end());
             median[m] = times[m][times[m].size() / 2];
+            median_cpu[m] = cpus[m][cpus[m].size() / 2];
         }
 
         // Accuracy pooled over all pairs of the set; disparities kept for the common-mask comparison.
@@ -217,13 +230,14 @@ int main(int argc, char** argv)
             return c;
         };
         auto pct = [](std::size_t a, std::size_t b) { return b ? 100.0 * double(a) / double(b) : 0.0; };
-        std::printf("  %-34s %8s %8s %8s | matched: %6s %6s %6s | %9s\n", "", "bad>1", "bad>3", "density", "err>1", "err>3", "mae", "time");
+        std::printf("  %-34s %8s %8s %8s | matched: %6s %6s %6s | %9s %9s\n", "", "bad>1", "bad>3", "density", "err>1", "err>3", "mae", "time", "cpu");
         for (std::size_t m = 0; m < ms.size(); ++m) {
             const Count c = count(m, -1);
             const std::size_t unmatched = c.pixels - c.matched;
             std::printf("  %-34s %7.2f%% %7.2f%% %7.2f%% |          %5.2f%% %5.2f%% %6.3f | %6.2f ms", ms[m].name.c_str(), pct(c.err1 + unmatched, c.pixels),
                         pct(c.err3 + unmatched, c.pixels), pct(c.matched, c.pixels), pct(c.err1, c.matched), pct(c.err3, c.matched),
                         c.matched ? c.abs / double(c.matched) : 0.0, 1e3 * median[m]);
+            std::printf(" %6.2f ms", 1e3 * median_cpu[m]);
             if (ms[m].counterpart >= 0)
                 std::printf("  (%.2fx %s)", median[m] / median[std::size_t(ms[m].counterpart)], ms[m].counterpart == cv_3way ? "OpenCV 3WAY" : "OpenCV HH");
             std::printf("\n");
