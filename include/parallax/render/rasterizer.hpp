@@ -207,8 +207,20 @@ template <class Arch = xsimd::default_arch>
 inline void rasterize(const Scene& scene, const Camera& camera, const Intrinsics& k, RasterBuffers& buf)
 {
     buf.resize(k.width, k.height);
-    std::fill(buf.inv_depth.begin(), buf.inv_depth.end(), 0.f);
-    std::fill(buf.triangle.begin(), buf.triangle.end(), Scene::no_triangle);
+    if constexpr (std::is_same_v<Arch, xsimd::unavailable>) {
+        std::fill(buf.inv_depth.begin(), buf.inv_depth.end(), 0.f);
+        std::fill(buf.triangle.begin(), buf.triangle.end(), Scene::no_triangle);
+    } else {  // whole batches (the buffers are padded): as fast as memset, and no rep-stosb per byte under callgrind
+        using B = xsimd::batch<float, Arch>;
+        using U = xsimd::batch<std::uint32_t, Arch>;
+        const std::size_t size = std::size_t(k.width) * std::size_t(k.height);
+        const B zero(0.f);
+        const U none(Scene::no_triangle);
+        for (std::size_t i = 0; i < size; i += B::size) {
+            zero.store_unaligned(buf.inv_depth.data() + i);
+            none.store_unaligned(buf.triangle.data() + i);
+        }
+    }
     const std::size_t scratch = scene.max_level_vertices();
     if (buf.camera_vertices.size() < scratch) {
         buf.camera_vertices.resize(scratch);
@@ -301,29 +313,25 @@ inline Eigen::Vector3f shade_sample(const Scene& scene, std::uint32_t id, const 
     return mat.albedo(p, n, footprint).cwiseProduct(lit);
 }
 
-inline std::uint8_t to_byte(float c) noexcept { return std::uint8_t(std::clamp(c, 0.f, 1.f) * 255.f + 0.5f); }
+// src[index] per lane. xsimd 8's batch::gather names two template arguments, which its AVX2 and
+// AVX-512 float gathers (one each) cannot take, so it always falls back to lane-by-lane inserts;
+// the arch kernels are called directly here, and other archs load lane by lane.
+template <class Arch>
+inline xsimd::batch<float, Arch> gather(const float* src, const xsimd::batch<std::int32_t, Arch>& index) noexcept
+{
+    if constexpr (std::is_base_of_v<xsimd::avx512f, Arch> || std::is_base_of_v<xsimd::avx2, Arch>) {
+        return xsimd::kernel::gather<Arch>(src, index, Arch{});
+    } else {
+        using B = xsimd::batch<float, Arch>;
+        alignas(64) std::int32_t at[B::size];
+        alignas(64) float v[B::size];
+        index.store_aligned(at);
+        for (std::size_t i = 0; i < B::size; ++i) v[i] = src[at[i]];
+        return B::load_aligned(v);
+    }
+}
 
-// Up to span_samples samples of one raster row, shaded as a batch. Every sample's colour is
-// base + w delta (linear RGB, lighting folded in), w being the noise value (0 for solid, checker
-// and sky), so the noise of all the span's noise samples runs as one SIMD kernel.
-inline constexpr std::size_t span_samples = 64;
-struct ShadedSpan {
-    static constexpr std::size_t cap = span_samples + 16;  // padded to whole batches of up to 16 lanes
-    alignas(64) float z[cap];                             // depth along the optical axis, +inf = sky
-    alignas(64) float r[cap], g[cap], b[cap];             // shaded linear colour
-    alignas(64) float px[cap], py[cap], pz[cap];          // world point (garbage for sky)
-    // The noise samples, compacted: where they go, the kernel's inputs and output, and delta.
-    alignas(64) float ns[cap], nt[cap], noct[cap], nscale[cap], nfp2[cap], nw[cap];
-    alignas(64) float ndr[cap], ndg[cap], ndb[cap];
-    alignas(64) std::uint32_t nseed[cap], ndst[cap];
-    alignas(64) std::int32_t qr[cap], qg[cap], qb[cap];  // colour as bytes (to_bytes)
-    // The SIMD path's surface constants per sample, written once per run of one triangle: colour
-    // and colour2 under the sample's light, texture axes (0: x y, 1: x z, 2: y z), 1 / scale, noise
-    // cell, octaves (0: no noise), checker (1) or not (0), noise seed.
-    alignas(64) float l1r[cap], l1g[cap], l1b[cap], l2r[cap], l2g[cap], l2b[cap];
-    alignas(64) float axis[cap], inv_scale[cap], cell[cap], octaves[cap], checker[cap];
-    alignas(64) std::uint32_t seed[cap];
-};
+inline std::uint8_t to_byte(float c) noexcept { return std::uint8_t(std::clamp(c, 0.f, 1.f) * 255.f + 0.5f); }
 
 // What shading needs of the frame: camera, rays and the texture footprint.
 struct ShadeFrame {
@@ -474,8 +482,6 @@ inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuff
         const Lighting& light = scene.lighting;
         const auto& triangles = scene.triangles();
         const auto& materials = scene.materials();
-        const auto& positions = scene.positions();
-        const auto& normals = scene.normals();
         // Constants of the last triangle seen, kept across the sky or other triangles between runs.
         std::uint32_t last = Scene::no_triangle;
         const Scene::Triangle* tri = nullptr;
@@ -503,13 +509,13 @@ inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuff
                 last = id;
                 tri = &triangles[id];
                 mat = &materials[tri->material];
-                per_sample = tri->smooth || mat->two_sided;
+                per_sample = !tri->smooth && mat->two_sided;
                 inv_scale = 1.f / mat->scale;
                 cell = mat->scale;
                 octaves = mat->texture == Texture::noise ? float(mat->octaves) : 0.f;
                 checker = mat->texture == Texture::checker ? 1.f : 0.f;
                 seed = mat->seed;
-                if (!per_sample) light_normal(tri->normal);
+                if (!per_sample && !tri->smooth) light_normal(tri->normal);
             }
             // Whole batches from i0: what spills past i1 is overwritten by the next run or lies in the padding.
             {
@@ -523,24 +529,29 @@ inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuff
                     vs.store_unaligned(out.seed + k);
                 }
             }
-            if (!per_sample) {
+            if (tri->smooth) {
+                const B one(1.f), vt(mat->two_sided ? 1.f : 0.f);
+                const I vr(std::int32_t(id * Scene::smooth_record_size)), vm(std::int32_t(tri->material * 6));
+                for (int k = i0; k < i1; k += int(B::size)) {
+                    one.store_unaligned(out.smooth + k);
+                    vt.store_unaligned(out.two_sided + k);
+                    vr.store_unaligned(out.record + k);
+                    vm.store_unaligned(out.colours + k);
+                }
+            } else if (!per_sample) {
                 const B va(axis), r1(lit1.x()), g1(lit1.y()), b1(lit1.z()), r2(lit2.x()), g2(lit2.y()), b2(lit2.z());
                 for (int k = i0; k < i1; k += int(B::size)) {
+                    B(0.f).store_unaligned(out.smooth + k);
                     va.store_unaligned(out.axis + k);
                     r1.store_unaligned(out.l1r + k), g1.store_unaligned(out.l1g + k), b1.store_unaligned(out.l1b + k);
                     r2.store_unaligned(out.l2r + k), g2.store_unaligned(out.l2g + k), b2.store_unaligned(out.l2b + k);
                 }
-            } else {
+            } else {  // flat and two-sided: lit on the side seen
                 for (int i = i0; i < i1; ++i) {
                     Eigen::Vector3f nrm = tri->normal;
-                    if (tri->smooth) {
-                        const Eigen::Vector3f ep = Eigen::Vector3f(out.px[i], out.py[i], out.pz[i]) - positions[tri->v[0]];
-                        const float b1 = std::clamp(tri->g1.dot(ep), 0.f, 1.f);
-                        const float b2 = std::clamp(tri->g2.dot(ep), 0.f, 1.f - b1);
-                        nrm = ((1.f - b1 - b2) * normals[tri->v[0]] + b1 * normals[tri->v[1]] + b2 * normals[tri->v[2]]).normalized();
-                    }
-                    if (mat->two_sided && nrm.dot(ray0 + float(i) * f.step) > 0.f) nrm = -nrm;
+                    if (nrm.dot(ray0 + float(i) * f.step) > 0.f) nrm = -nrm;
                     light_normal(nrm);
+                    out.smooth[i] = 0.f;
                     out.axis[i] = axis;
                     out.l1r[i] = lit1.x(), out.l1g[i] = lit1.y(), out.l1b[i] = lit1.z();
                     out.l2r[i] = lit2.x(), out.l2g[i] = lit2.y(), out.l2b[i] = lit2.z();
@@ -551,18 +562,62 @@ inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuff
         alignas(64) float lane[B::size];
         for (std::size_t i = 0; i < B::size; ++i) lane[i] = float(i);
         const B offs = B::load_aligned(lane);
+        const float* records = scene.smooth_records().data();
+        const float* colour_table = scene.material_colours().data();
         const B zero(0.f), one(1.f), two(2.f), inf(std::numeric_limits<float>::infinity()), inv_f(f.inv_f);
         for (int i = 0; i < n; i += int(B::size)) {
             const B z = B::load_aligned(out.z + i);
             const auto sky = z == inf;
             B r = zero, g = zero, b = zero;
             if (!xsimd::all(sky)) {
-                const B code = B::load_aligned(out.axis + i);
+                B code = B::load_aligned(out.axis + i);
                 const B px = B::load_aligned(out.px + i), py = B::load_aligned(out.py + i), pz = B::load_aligned(out.pz + i);
+                B r1 = B::load_aligned(out.l1r + i), g1 = B::load_aligned(out.l1g + i), b1 = B::load_aligned(out.l1b + i);
+                B r2 = B::load_aligned(out.l2r + i), g2 = B::load_aligned(out.l2g + i), b2 = B::load_aligned(out.l2b + i);
+                const auto smooth = (B::load_aligned(out.smooth + i) != zero) & !sky;
+                if (xsimd::any(smooth)) {
+                    // shade_sample's interpolated normal, lane by lane from the gathered triangle records.
+                    const I rec = xsimd::select(xsimd::bool_cast(smooth), I::load_aligned(out.record + i), I(0));
+                    const I col = xsimd::select(xsimd::bool_cast(smooth), I::load_aligned(out.colours + i), I(0));
+                    auto field = [&](int k) { return gather<Arch>(records, rec + I(k)); };
+                    const B ex = px - field(0), ey = py - field(1), ez = pz - field(2);
+                    B w1 = xsimd::fma(field(5), ez, xsimd::fma(field(4), ey, field(3) * ex));
+                    w1 = xsimd::select(w1 > zero, w1, zero);
+                    w1 = xsimd::select(w1 < one, w1, one);
+                    B w2 = xsimd::fma(field(8), ez, xsimd::fma(field(7), ey, field(6) * ex));
+                    const B w2_hi = one - w1;
+                    w2 = xsimd::select(w2 > zero, w2, zero);
+                    w2 = xsimd::select(w2 < w2_hi, w2, w2_hi);
+                    const B w0 = one - w1 - w2;
+                    B nx = xsimd::fma(w2, field(15), xsimd::fma(w1, field(12), w0 * field(9)));
+                    B ny = xsimd::fma(w2, field(16), xsimd::fma(w1, field(13), w0 * field(10)));
+                    B nz = xsimd::fma(w2, field(17), xsimd::fma(w1, field(14), w0 * field(11)));
+                    const B nn = xsimd::fma(nz, nz, xsimd::fma(ny, ny, nx * nx));
+                    const B inv_len = xsimd::select(nn > zero, one / xsimd::sqrt(nn), one);
+                    nx *= inv_len, ny *= inv_len, nz *= inv_len;
+                    {  // two-sided: lit on the side seen
+                        const B fi = B(float(i)) + offs;
+                        const B dx = xsimd::fma(fi, B(f.step.x()), B(ray0.x())), dy = xsimd::fma(fi, B(f.step.y()), B(ray0.y())),
+                                dz = xsimd::fma(fi, B(f.step.z()), B(ray0.z()));
+                        const auto flip = (B::load_aligned(out.two_sided + i) != zero) & (xsimd::fma(nz, dz, xsimd::fma(ny, dy, nx * dx)) > zero);
+                        nx = xsimd::select(flip, -nx, nx), ny = xsimd::select(flip, -ny, ny), nz = xsimd::select(flip, -nz, nz);
+                    }
+                    const B ax = xsimd::abs(nx), ay = xsimd::abs(ny), az = xsimd::abs(nz);
+                    const B sc = xsimd::select((az >= ax) & (az >= ay), zero, xsimd::select(ay >= ax, one, two));
+                    B d = xsimd::fma(nz, B(light.sun_direction.z()), xsimd::fma(ny, B(light.sun_direction.y()), nx * B(light.sun_direction.x())));
+                    d = xsimd::select(d > zero, d, zero);
+                    const B lr = xsimd::fma(d, B(light.sun_colour.x()), B(light.ambient.x()));
+                    const B lg = xsimd::fma(d, B(light.sun_colour.y()), B(light.ambient.y()));
+                    const B lb = xsimd::fma(d, B(light.sun_colour.z()), B(light.ambient.z()));
+                    auto colour = [&](int k) { return gather<Arch>(colour_table, col + I(k)); };
+                    code = xsimd::select(smooth, sc, code);
+                    r1 = xsimd::select(smooth, colour(0) * lr, r1), g1 = xsimd::select(smooth, colour(1) * lg, g1);
+                    b1 = xsimd::select(smooth, colour(2) * lb, b1);
+                    r2 = xsimd::select(smooth, colour(3) * lr, r2), g2 = xsimd::select(smooth, colour(4) * lg, g2);
+                    b2 = xsimd::select(smooth, colour(5) * lb, b2);
+                }
                 const B inv = B::load_aligned(out.inv_scale + i);
                 const B s = xsimd::select(code == two, py, px) * inv, t = xsimd::select(code == zero, py, pz) * inv;
-                const B r1 = B::load_aligned(out.l1r + i), g1 = B::load_aligned(out.l1g + i), b1 = B::load_aligned(out.l1b + i);
-                const B r2 = B::load_aligned(out.l2r + i), g2 = B::load_aligned(out.l2g + i), b2 = B::load_aligned(out.l2b + i);
                 const I parity = (xsimd::to_int(xsimd::floor(s)) + xsimd::to_int(xsimd::floor(t))) & I(1);
                 const auto odd = xsimd::bool_cast(parity != I(0)) & (B::load_aligned(out.checker + i) != zero);
                 r = xsimd::select(odd, r2, r1), g = xsimd::select(odd, g2, g1), b = xsimd::select(odd, b2, b1);
@@ -637,7 +692,8 @@ inline void render_frame(const Scene& scene, const Camera& camera, RenderTarget&
 
     const ShadeFrame f{camera.position, camera.rotation, Eigen::Vector3f(camera.rotation.col(0) / rk.fx), rk.cx, rk.cy, rk.fx,
                        rk.fy, 1.f / k.fx};  // the footprint is per output pixel
-    ShadedSpan span[2]{};  // zeroed once, so the padding lanes SIMD reads past n hold numbers
+    if (buf.spans.size() < 2) buf.spans.resize(2);  // zeroed once, so the lanes SIMD reads past n hold numbers
+    ShadedSpan* span = buf.spans.data();
     const int chunk = int(span_samples) / ss;  // output pixels per span
     for (int y = 0; y < k.height; ++y)
         for (int x0 = 0; x0 < k.width; x0 += chunk) {

@@ -108,6 +108,8 @@ public:
                 tri.smooth = false;
                 for (int k = 0; k < 3; ++k) tri.smooth |= (normals_[tri.v[k]] - tri.normal).squaredNorm() > 1e-8f;
                 triangles_.push_back(tri);
+                const Eigen::Vector3f* rec[6] = {&a, &tri.g1, &tri.g2, &normals_[tri.v[0]], &normals_[tri.v[1]], &normals_[tri.v[2]]};
+                for (const auto* v : rec) smooth_records_.insert(smooth_records_.end(), {v->x(), v->y(), v->z()});
             }
             lods_.push_back(r);
         }
@@ -128,6 +130,8 @@ public:
         lods_.clear();
         objects_.clear();
         materials_.clear();
+        smooth_records_.clear();
+        material_colours_.clear();
     }
 
     const std::vector<Eigen::Vector3f>& positions() const noexcept { return positions_; }
@@ -136,6 +140,11 @@ public:
     const std::vector<Range>& lods() const noexcept { return lods_; }
     const std::vector<Object>& objects() const noexcept { return objects_; }
     const std::vector<Material>& materials() const noexcept { return materials_; }
+    // Per triangle, smooth_record_size floats: v0 position, g1, g2, and the three vertex normals; per
+    // material, colour then colour2. Flat copies the SIMD shader gathers by lane.
+    static constexpr std::size_t smooth_record_size = 18;
+    const std::vector<float>& smooth_records() const noexcept { return smooth_records_; }
+    const std::vector<float>& material_colours() const noexcept { return material_colours_; }
     // The most vertices any one level holds: the rasterizer's per-object scratch size.
     std::uint32_t max_level_vertices() const noexcept
     {
@@ -148,6 +157,7 @@ private:
     std::uint32_t add_material(const Material& m)
     {
         materials_.push_back(m);
+        material_colours_.insert(material_colours_.end(), {m.colour.x(), m.colour.y(), m.colour.z(), m.colour2.x(), m.colour2.y(), m.colour2.z()});
         return std::uint32_t(materials_.size() - 1);
     }
 
@@ -157,6 +167,8 @@ private:
     std::vector<Range> lods_;
     std::vector<Object> objects_;
     std::vector<Material> materials_;
+    std::vector<float> smooth_records_;    // (T, smooth_record_size)
+    std::vector<float> material_colours_;  // (materials, 6)
 };
 
 }  // namespace parallax::render

@@ -24,6 +24,32 @@ struct ScreenVertex {
     float x, y;  // pixels, centres at integers
     float iz;    // 1 / depth: linear in screen space, so it interpolates exactly
 };
+// Up to span_samples samples of one raster row, shaded as a batch. Every sample's colour is
+// base + w delta (linear RGB, lighting folded in), w being the noise value (0 for solid, checker
+// and sky), so the noise of all the span's noise samples runs as one SIMD kernel.
+inline constexpr std::size_t span_samples = 64;
+struct ShadedSpan {
+    static constexpr std::size_t cap = span_samples + 16;  // padded to whole batches of up to 16 lanes
+    alignas(64) float z[cap];                             // depth along the optical axis, +inf = sky
+    alignas(64) float r[cap], g[cap], b[cap];             // shaded linear colour
+    alignas(64) float px[cap], py[cap], pz[cap];          // world point (garbage for sky)
+    // The noise samples, compacted: where they go, the kernel's inputs and output, and delta.
+    alignas(64) float ns[cap], nt[cap], noct[cap], nscale[cap], nfp2[cap], nw[cap];
+    alignas(64) float ndr[cap], ndg[cap], ndb[cap];
+    alignas(64) std::uint32_t nseed[cap], ndst[cap];
+    alignas(64) std::int32_t qr[cap], qg[cap], qb[cap];  // colour as bytes (to_bytes)
+    // The SIMD path's surface constants per sample, written once per run of one triangle: colour
+    // and colour2 under the sample's light, texture axes (0: x y, 1: x z, 2: y z), 1 / scale, noise
+    // cell, octaves (0: no noise), checker (1) or not (0), noise seed.
+    alignas(64) float l1r[cap], l1g[cap], l1b[cap], l2r[cap], l2g[cap], l2b[cap];
+    alignas(64) float axis[cap], inv_scale[cap], cell[cap], octaves[cap], checker[cap];
+    alignas(64) std::uint32_t seed[cap];
+    // Smooth samples instead get their normal and light in the SIMD pass: smooth (1) or not (0),
+    // two-sided (1) or not, and where their triangle's smooth record and material colours start.
+    alignas(64) float smooth[cap], two_sided[cap];
+    alignas(64) std::int32_t record[cap], colours[cap];
+};
+
 // Per-sample visibility (inverse depth, triangle) and per-object vertex scratch.
 struct RasterBuffers {
     static constexpr std::size_t padding = 16;
@@ -33,6 +59,7 @@ struct RasterBuffers {
     std::vector<Eigen::Vector3f> camera_vertices;  // (V of the largest level), camera frame
     std::vector<ScreenVertex> screen_vertices;     // (same)
     std::vector<std::pair<float, std::uint32_t>> order;  // objects in view, nearest first
+    std::vector<ShadedSpan> spans;                       // shading scratch (two rows when supersampling)
 
     void resize(int w, int h)
     {
