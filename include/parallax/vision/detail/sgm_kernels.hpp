@@ -306,13 +306,6 @@ inline void census_row(const std::uint8_t* img, std::size_t width, std::size_t h
     if (bits)
         for (std::size_t x = 0; x < width; ++x) out[x] = (out[x] << bits) | acc[x];
 }
-inline void census_transform(const std::uint8_t* img, std::size_t width, std::size_t height, std::size_t stride, int rx, int ry,
-                             std::uint64_t* out, std::size_t y0, std::size_t y1)
-{
-    std::vector<std::uint8_t> padded;
-    for (std::size_t y = y0; y < y1; ++y) census_row(img, width, height, stride, rx, ry, y, out + y * width, padded);
-}
-
 // Census costs of one row: c[x D + d] = popcount(left[x] ^ right[x - dmin - d]), right pixels left of
 // the image replaced by its first one. `rev` is scratch: the right row reversed and padded on the far
 // side, so the candidates of pixel x are rev[W - 1 - x + dmin + d], contiguous in d (a loop compilers
