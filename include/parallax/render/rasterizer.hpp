@@ -5,8 +5,9 @@
 // clip against the near plane, rasterize into a visibility buffer (1/depth z-buffer + triangle id),
 // then shade every sample once: world point from the depth along the pixel ray (exact, so textures
 // and normals interpolate perspective-correctly), Lambert + ambient under the sun, sky elsewhere.
-// Shading runs in spans of 64 samples of a row (shade_span): per-triangle constants are reused
-// along the row and the noise of the whole span is one SIMD kernel (shade_sample is the reference).
+// Shading runs in spans of 64 samples of a row (shade_span): a scalar walk stores each run of one
+// triangle's constants, then normals of smooth samples, textures, noise and sky run in SIMD batches
+// over the span (shade_sample and shade_span_reference are the references).
 // Edge functions are evaluated per pixel from a canonical vertex order with a top-left rule, so
 // triangles that share an edge never both draw, nor both miss, a pixel on it.
 //   parallax::render::RenderTarget target(64, 64);
