@@ -137,27 +137,28 @@ public:
             for (std::size_t e = 0; e < n; ++e) raw_[e] = envs[e].reset(episode_seed(e, 0));
         }
         const std::size_t rollouts = std::max<std::size_t>(1, total_steps / (cfg_.n_steps * n));
-        Tensor<ObsShape> x(n), final_x(1);
+        Tensor<ObsShape> x(n);
         Tensor<Shape<ActDim>> mean(n);
-        Tensor<Shape<1>> value(n), final_value(1);
+        Tensor<Shape<1>> value(n), final_value;
         typename Net::PolicyNet::Cache pi_cache;
         typename Net::ValueNet::Cache vf_cache;
         Context ctx{Mode::eval, pool_};
         std::vector<float> flat(n * ObsDim);  // the environments' raw observations, batched
         std::vector<float> raw_reward(n);
+        // Time-limit truncations: the buffer index and the final observation, as the policy sees it.
         std::vector<std::size_t> truncated;
-        truncated.reserve(n);
+        std::vector<float> final_obs;
         for (std::size_t r = 0; r < rollouts; ++r) {
             if (cfg_.linear_lr_decay) opt_.set_lr(cfg_.learning_rate * (1.0 - double(r) / double(rollouts)));
             double finished_return = 0;
             std::size_t finished = 0;
+            truncated.clear();
+            final_obs.clear();
             for (std::size_t t = 0; t < cfg_.n_steps; ++t) {
                 for (std::size_t e = 0; e < n; ++e) std::copy(raw_[e].begin(), raw_[e].end(), flat.begin() + e * ObsDim);
                 prepare(flat.data(), x.data(), n, true);
                 net_.pi.forward(x, mean, pi_cache, ctx);
-                net_.vf.forward(x, value, vf_cache, ctx);
                 Rng step_rng = rng_.split(1).split(stats_.steps / n + t);
-                truncated.clear();
                 for (std::size_t e = 0; e < n; ++e) {
                     const std::size_t i = t * n + e;
                     Rng noise = step_rng.split(e);
@@ -169,14 +170,14 @@ public:
                     }
                     std::copy_n(x.sample(e), ObsDim, buffer_.observations.data() + i * ObsDim);
                     buffer_.log_probs[i] = float(Net::log_prob(stored, mean.sample(e), net_.log_std.data()));
-                    buffer_.values[i] = value[e];
                     const auto res = envs[e].step(a);
                     raw_reward[e] = res.reward;
                     episode_return_[e] += res.reward;
                     buffer_.done[i] = res.terminated || res.truncated;
                     if (res.truncated && !res.terminated) {
-                        std::copy(res.observation.begin(), res.observation.end(), flat.begin() + truncated.size() * ObsDim);
-                        truncated.push_back(e);
+                        final_obs.resize(final_obs.size() + ObsDim);
+                        prepare(res.observation.data(), final_obs.data() + final_obs.size() - ObsDim, 1, false);
+                        truncated.push_back(i);
                     }
                     if (buffer_.done[i]) {
                         finished_return += episode_return_[e];
@@ -188,13 +189,19 @@ public:
                     }
                 }
                 scale_rewards(raw_reward.data(), buffer_.done.data() + t * n, buffer_.rewards.data() + t * n, n);
-                if (!truncated.empty()) {  // bootstrap the time limit with V(final observation), as SB3 does
-                    final_x.resize(truncated.size());
-                    prepare(flat.data(), final_x.data(), truncated.size(), false);
-                    net_.vf.forward(final_x, final_value, vf_cache, ctx);
-                    for (std::size_t j = 0; j < truncated.size(); ++j)
-                        buffer_.rewards[t * n + truncated[j]] = float(double(buffer_.rewards[t * n + truncated[j]]) + cfg_.gamma * final_value[j]);
-                }
+            }
+            // The value net does not change during the rollout, so V of every observation comes from
+            // one batched forward afterwards: the same numbers as step by step, at a fraction of the
+            // cost of n_steps small products.
+            const std::size_t steps_here = cfg_.n_steps * n;
+            auto all_x = Tensor<ObsShape>::view(buffer_.observations.data(), steps_here);
+            auto all_values = Tensor<Shape<1>>::view(buffer_.values.data(), steps_here);
+            net_.vf.forward(all_x, all_values, vf_cache, ctx);
+            if (!truncated.empty()) {  // bootstrap the time limit with V(final observation), as SB3 does
+                auto final_x = Tensor<ObsShape>::view(final_obs.data(), truncated.size());
+                net_.vf.forward(final_x, final_value, vf_cache, ctx);
+                for (std::size_t j = 0; j < truncated.size(); ++j)
+                    buffer_.rewards[truncated[j]] = float(double(buffer_.rewards[truncated[j]]) + cfg_.gamma * final_value[j]);
             }
             // V of the observation after the last step, for the GAE bootstrap.
             for (std::size_t e = 0; e < n; ++e) std::copy(raw_[e].begin(), raw_[e].end(), flat.begin() + e * ObsDim);
