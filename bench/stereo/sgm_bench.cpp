@@ -8,6 +8,9 @@
 // Accuracy is printed on two footings, because the matchers trade density for precision differently:
 //   "bad>1/bad>3": unmatched pixels count as bad (KITTI/Middlebury style; favours dense output).
 //   "matched: err>1/err>3": errors among the pixels the matcher kept, with its density beside it.
+//   "kitti: >1/>3": the KITTI stereo devkit's protocol: the holes of each estimate are first filled by
+//     background interpolation (vision/disparity_metrics.hpp), then errors are counted over the same
+//     pixels as bad>1/bad>3; "density" is that of the estimate before the fill, as KITTI reports it.
 // OpenCV's left-right check builds the right view only from the left view's winners, and on these
 // pairs invalidates almost nothing; ours searches the right view's own minimum in the same volume
 // (Hirschmueller 2008, sec. 3.4) and with the uniqueness test drops more pixels, most of them wrong.
@@ -20,6 +23,7 @@
 #include "bench.hpp"
 
 #include "parallax/vision/color.hpp"
+#include "parallax/vision/disparity_metrics.hpp"
 #include "parallax/vision/sgm.hpp"
 #include "parallax/vision/stereo_folder.hpp"
 #include "parallax/vision/synthetic_stereo.hpp"
@@ -32,6 +36,7 @@
 #include <ctime>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #if __has_include(<opencv2/calib3d.hpp>)
@@ -230,13 +235,24 @@ int main(int argc, char** argv)
             return c;
         };
         auto pct = [](std::size_t a, std::size_t b) { return b ? 100.0 * double(a) / double(b) : 0.0; };
-        std::printf("  %-34s %8s %8s %8s | matched: %6s %6s %6s | %9s %9s\n", "", "bad>1", "bad>3", "density", "err>1", "err>3", "mae", "time", "cpu");
+        // KITTI protocol, pooled over the pairs like the counts above: each pair's rate times its pixels.
+        auto kitti = [&](std::size_t m) {
+            double bad1 = 0, bad3 = 0, pixels = 0;
+            for (std::size_t i = 0; i < pairs.size(); ++i) {
+                const auto r = bad_pixel_rates_interpolated(pairs[i].disparity.view(), disp[m][i].view(), std::size_t(nd));
+                bad1 += r.bad1 * double(r.pixels), bad3 += r.bad3 * double(r.pixels), pixels += double(r.pixels);
+            }
+            return std::pair{pixels > 0 ? 100.0 * bad1 / pixels : 0.0, pixels > 0 ? 100.0 * bad3 / pixels : 0.0};
+        };
+        std::printf("  %-34s %8s %8s %8s | kitti: %6s %6s | matched: %6s %6s %6s | %9s %9s\n", "", "bad>1", "bad>3", "density", ">1", ">3", "err>1", "err>3",
+                    "mae", "time", "cpu");
         for (std::size_t m = 0; m < ms.size(); ++m) {
             const Count c = count(m, -1);
             const std::size_t unmatched = c.pixels - c.matched;
-            std::printf("  %-34s %7.2f%% %7.2f%% %7.2f%% |          %5.2f%% %5.2f%% %6.3f | %6.2f ms", ms[m].name.c_str(), pct(c.err1 + unmatched, c.pixels),
-                        pct(c.err3 + unmatched, c.pixels), pct(c.matched, c.pixels), pct(c.err1, c.matched), pct(c.err3, c.matched),
-                        c.matched ? c.abs / double(c.matched) : 0.0, 1e3 * median[m]);
+            const auto [k1, k3] = kitti(m);
+            std::printf("  %-34s %7.2f%% %7.2f%% %7.2f%% |        %5.2f%% %5.2f%% |          %5.2f%% %5.2f%% %6.3f | %6.2f ms", ms[m].name.c_str(),
+                        pct(c.err1 + unmatched, c.pixels), pct(c.err3 + unmatched, c.pixels), pct(c.matched, c.pixels), k1, k3, pct(c.err1, c.matched),
+                        pct(c.err3, c.matched), c.matched ? c.abs / double(c.matched) : 0.0, 1e3 * median[m]);
             std::printf(" %6.2f ms", 1e3 * median_cpu[m]);
             if (ms[m].counterpart >= 0)
                 std::printf("  (%.2fx %s)", median[m] / median[std::size_t(ms[m].counterpart)], ms[m].counterpart == cv_3way ? "OpenCV 3WAY" : "OpenCV HH");
