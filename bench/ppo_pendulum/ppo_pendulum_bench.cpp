@@ -7,11 +7,11 @@
 // reward scaling stand in for the gSDE exploration of rl-zoo's Pendulum settings: unscaled returns
 // near -100 make the value loss dominate the shared 0.5 gradient-norm clip, which starves the policy
 // for the first ~100k steps. The policy is evaluated after every rollout (2,048 steps); evaluation
-// is not counted. Measured (AMD EPYC, AVX-512, gcc 12, one thread, load average 5.4 on 2 cores):
-// seeds 1000..1004 solve after 16384, 14336, 16384, 16384, 14336 steps; median 16,384 steps,
-// 0.089 s of thread CPU time and 0.18 s of wall time (the wall time is about twice the CPU time
-// only because the machine was shared); 50 seeds (1000..1049) all solve within 22.5k steps.
-// RLtools' tuned PPO takes about 2 s of training here.
+// is not counted. Measured (AMD EPYC, AVX-512, gcc 12, one thread, load average 4.4 on 2 cores, 3
+// runs): seeds 1000..1004 solve after 16384, 14336, 16384, 16384, 14336 steps; median 16,384
+// steps and 0.09 s of training (wall and thread CPU time alike; when the machine is busier the wall
+// time reaches twice the CPU time); 50 seeds (1000..1049) all solve within 22.5k steps. RLtools'
+// tuned PPO takes about 2 s of training here.
 // Any PpoConfig field, n_envs and eval_every can be overridden as key=value.
 //   ppo_pendulum_bench [seeds=5] [max_steps=400000] [key=value ...]
 #include "bench.hpp"
