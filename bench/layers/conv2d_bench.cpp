@@ -1,5 +1,5 @@
-// bench/layers/conv2d: the CNN U-Net's 3x3 convs (SPEC §1.4) at 64x64 input, batch 8, forward and
-// forward+backward, for a naive loop, parallax::Conv2d and PyTorch, in GFLOP/s, 1 and 2 threads.
+// bench/layers/conv2d: the CNN U-Net's 3x3 convs (SPEC §1.4) at 64x64 input, paper (e*) and CPU (c*)
+// presets, batch 8, forward and forward+backward, for a naive loop, parallax::Conv2d and PyTorch, in GFLOP/s, 1 and 2 threads.
 //
 // Each shape is first checked against the naive loop (forward, dx, dW, db on one image). The naive
 // loop is timed on one image and scaled to the batch. PyTorch runs in the same program through
@@ -182,6 +182,14 @@ int main(int argc, char** argv)
     ok &= run<16, 224, 224>("e3 16x16x224->224", 8, runs, rows, torch_input);
     ok &= run<8, 448, 448>("e4 8x8x448->448", 8, runs, rows, torch_input);
     ok &= run<4, 896, 896>("e5 4x4x896->896", 8, runs, rows, torch_input);
+    // The CPU preset (Base 16, Decision 2), where the channel counts are small: the first conv sees
+    // the RGB image, and the 64x64 levels have 16 output channels.
+    ok &= run<64, 3, 16>("c1 64x64x3->16", 8, runs, rows, torch_input);
+    ok &= run<64, 16, 16>("c1b 64x64x16->16", 8, runs, rows, torch_input);
+    ok &= run<32, 32, 32>("c2 32x32x32->32", 8, runs, rows, torch_input);
+    ok &= run<16, 64, 64>("c3 16x16x64->64", 8, runs, rows, torch_input);
+    ok &= run<8, 128, 128>("c4 8x8x128->128", 8, runs, rows, torch_input);
+    ok &= run<4, 256, 256>("c5 4x4x256->256", 8, runs, rows, torch_input);
     if (!ok) return 1;
 
     // PyTorch, same shapes, each thread count.
