@@ -30,18 +30,6 @@ TEST_CASE("merge_two_way: reprojection moves right pixel xr to xr + d, the neare
     CHECK(m(0, 0) == invalid_disparity);
 }
 
-TEST_CASE("fill_invalid_disparity: runs take the farther bounding disparity")
-{
-    Image<float> d(7, 2, 1, invalid_disparity);
-    d(0, 1) = 5.f, d(0, 4) = 3.f;
-    fill_invalid_disparity(d.view());
-    CHECK(d(0, 0) == 5.f);  // only a right neighbour
-    CHECK(d(0, 2) == 3.f);
-    CHECK(d(0, 3) == 3.f);
-    CHECK(d(0, 6) == 3.f);
-    CHECK(d(1, 3) == invalid_disparity);  // an empty row stays empty
-}
-
 TEST_CASE("disparity_to_depth and the focal length at a working width")
 {
     Image<float> d(3, 1, 1);

@@ -10,6 +10,7 @@
 
 #include "parallax/core/thread_pool.hpp"
 #include "parallax/vision/color.hpp"
+#include "parallax/vision/disparity_metrics.hpp"
 #include "parallax/vision/image.hpp"
 #include "parallax/vision/resize.hpp"
 #include "parallax/vision/sgm.hpp"
@@ -63,7 +64,7 @@ public:
         const Image<float> dl = sgm_.match(gl.view(), gr.view(), pool);
         const Image<float> dr = sgm_.match_right(gl.view(), gr.view(), pool);
         Image<float> disp = merge_two_way(dl.view(), dr.view(), opt_.merge);
-        if (opt_.fill_holes) fill_invalid_disparity(disp.view());
+        if (opt_.fill_holes) interpolate_background(disp.view());
         const float f = scaled_focal(float(fx_native), left.width, mw);
         const Image<float> z = disparity_to_depth(disp.view(), f, float(baseline));
         if (z.width() == out_width && z.height() == out_height) return z;

@@ -5,7 +5,7 @@
 // value and takes whichever has one elsewhere. Disparity d (px) becomes depth f B / d with the focal
 // length of the working width (fx_native * width / native_width).
 //   auto disp = merge_two_way(sgm.match(l, r, &pool).view(), sgm.match_right(l, r, &pool).view());
-//   fill_invalid_disparity(disp.view()); auto depth = disparity_to_depth(disp.view(), fx, 0.54f);
+//   auto depth = disparity_to_depth(disp.view(), fx, 0.54f);   // holes: vision::interpolate_background
 #pragma once
 
 #include "parallax/config.hpp"
@@ -48,31 +48,6 @@ inline Image<float> merge_two_way(ImageView<const float> left_disp, ImageView<co
             r(y, x) = valid_disparity(a) && valid_disparity(b) ? 0.5f * (a + b) : valid_disparity(a) ? a : b;
         }
     return r;
-}
-
-// Fill unmatched runs along each row with the smaller (farther) of the two disparities that bound
-// them, or the one that exists: the background interpolation of the KITTI stereo devkit. A row with
-// no disparity at all stays invalid.
-inline void fill_invalid_disparity(ImageView<float> disp)
-{
-    for (std::size_t y = 0; y < disp.height; ++y) {
-        float* row = disp.row(y);
-        std::size_t x = 0;
-        while (x < disp.width) {
-            if (valid_disparity(row[x])) {
-                ++x;
-                continue;
-            }
-            std::size_t e = x;
-            while (e < disp.width && !valid_disparity(row[e])) ++e;
-            const bool has_l = x > 0, has_r = e < disp.width;
-            if (has_l || has_r) {
-                const float v = has_l && has_r ? std::min(row[x - 1], row[e]) : has_l ? row[x - 1] : row[e];
-                std::fill(row + x, row + e, v);
-            }
-            x = e;
-        }
-    }
 }
 
 // depth = focal_px * baseline_m / d. Pixels without a disparity, or with d <= 0, get 0 (no depth).
