@@ -5,8 +5,9 @@ project(parallax VERSION 0.1.0 DESCRIPTION "Header-only C++20 toolkit for vision
 option(PARALLAX_BUILD_TESTS "Build the doctest suite" ${PROJECT_IS_TOP_LEVEL})
 option(PARALLAX_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
 option(PARALLAX_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(PARALLAX_HEADER_CHECKS "Register one self-containment test per public header (tests/headers/run.py)" ON)
 option(PARALLAX_NATIVE "Build examples and benches with -march=native" ON)
-option(PARALLAX_WERROR "Treat warnings in parallax's own tests, examples and benches as errors (CI turns it on)" OFF)
+option(PARALLAX_WERROR "Treat warnings in parallax's own tests, examples and benches as errors (scripts/test.sh turns it on)" OFF)
 # -O1 compiles the test TUs ~20% faster than -O2 with GCC 12 and still runs the grad checks quickly;
 # the CI machine has 2 cores, so compile time is the budget that matters.
 set(PARALLAX_TEST_OPT "-O1" CACHE STRING "Optimisation flag for the test programs")

@@ -7,14 +7,18 @@
 #   static      umbrella up to date (scripts/gen_umbrella.py --check), inline specifiers
 #               (scripts/check_inline.py and its self-test)
 #   cmake-gcc   GCC 12, -Wall -Wextra: tests, examples (and benches outside CI) built; ctest runs the
-#               doctest programs, the compile-fail cases and one self-containment check per header
-#   meson-clang Clang 14 through Meson (warning_level=2): the same tests, compile-fail
-#               cases and header checks, so every test is built by both compilers
+#               doctest programs and the compile-fail cases
+#   meson-clang Clang 14 through Meson (warning_level=2): the same tests and compile-fail cases, so
+#               every test is built by both compilers, and one self-containment check per public
+#               header (once is enough: both compilers read the same libstdc++, and a header's own
+#               warnings fire in the tests that instantiate it; -DPARALLAX_HEADER_CHECKS=ON, the
+#               CMake default, registers them with ctest too)
 #   one-tu      tests/one_tu_test.cpp compiled alone with Clang -ftime-trace, against a budget
 #   consumers   find_package after install, add_subdirectory, Meson subproject, pkg-config
 #
 # Environment: PARALLAX_BUILD_ROOT (default build-test), PARALLAX_JOBS (default nproc),
-# PARALLAX_ONE_TU_BUDGET_S (default 120), PARALLAX_SKIP_DEPS=1 (do not run install_deps.sh).
+# PARALLAX_ONE_TU_BUDGET_S (default 120), PARALLAX_SKIP_DEPS=1 (do not run install_deps.sh),
+# PARALLAX_WERROR (default 1: warnings are errors).
 # `--clean` wipes the build root first (CI starts from a clean clone anyway).
 set -uo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -24,13 +28,12 @@ t_start=$SECONDS
 root="${PARALLAX_BUILD_ROOT:-build-test}"
 jobs="${PARALLAX_JOBS:-$(nproc 2>/dev/null || echo 2)}"
 budget="${PARALLAX_ONE_TU_BUDGET_S:-120}"
-# Warnings are counted and printed in the summary; PARALLAX_WERROR=1 makes them errors (the
-# tree is meant to stay -Wall -Wextra clean with both compilers, but one compiler-specific warning
-# must not hide every test result).
+# The tree is -Wall -Wextra clean with both compilers, and warnings are errors so it stays that way
+# (PARALLAX_WERROR=0 turns them back into counted warnings, e.g. to see every one at once).
 # Benches are not tests: CI (CI=true) skips building them to stay inside its time budget;
 # PARALLAX_BUILD_BENCH=ON|OFF overrides either way.
 if [[ "${CI:-}" == true ]]; then bench="${PARALLAX_BUILD_BENCH:-OFF}"; else bench="${PARALLAX_BUILD_BENCH:-ON}"; fi
-if [[ "${PARALLAX_WERROR:-0}" == 1 ]]; then werror_cmake=ON; werror_meson=true; else werror_cmake=OFF; werror_meson=false; fi
+if [[ "${PARALLAX_WERROR:-1}" == 1 ]]; then werror_cmake=ON; werror_meson=true; else werror_cmake=OFF; werror_meson=false; fi
 for arg in "$@"; do
     case "$arg" in
         --clean) rm -rf "$root" ;;
@@ -80,7 +83,7 @@ t0=$SECONDS; p=0; f=0; note=""
 gcc_dir="$root/cmake-gcc"
 if logged cmake_gcc_configure cmake -S . -B "$gcc_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
         -DCMAKE_CXX_COMPILER="$gxx" -DPARALLAX_WERROR="$werror_cmake" -DPARALLAX_BUILD_TESTS=ON \
-        -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH="$bench"; then
+        -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH="$bench" -DPARALLAX_HEADER_CHECKS=OFF; then
     # -k 0: build everything that can be built, so one broken test does not hide the others.
     if logged cmake_gcc_build ninja -C "$gcc_dir" -j "$jobs" -k 0; then
         p=$((p + 1))
@@ -165,7 +168,7 @@ record consumers "$p" "$f" $((SECONDS - t0))
 section "summary (logs in $logs)"
 printf '%s\n' "${summary[@]}"
 warn() { if [[ -f "$logs/$1" ]]; then grep -c 'warning:' "$logs/$1"; else echo 0; fi; }
-echo "compiler warnings: $(warn cmake_gcc_build.log) (GCC build), $(warn meson_build.log) (Clang build); PARALLAX_WERROR=1 makes them errors"
+echo "compiler warnings: $(warn cmake_gcc_build.log) (GCC build), $(warn meson_build.log) (Clang build)"
 echo "total time $((SECONDS - t_start)) s"
 echo "$total_pass passed, $total_fail failed"
 [[ $total_fail -eq 0 ]]

@@ -51,14 +51,16 @@ foreach(src ${PARALLAX_COMPILE_FAIL_CASES})
                 --cxx ${CMAKE_CXX_COMPILER} ${src} -- ${PARALLAX_CHECK_FLAGS})
 endforeach()
 
-file(GLOB_RECURSE PARALLAX_PUBLIC_HEADERS CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include/parallax
-    ${PROJECT_SOURCE_DIR}/include/parallax/*.hpp)
-list(FILTER PARALLAX_PUBLIC_HEADERS EXCLUDE REGEX "(^|/)detail/")
-foreach(header ${PARALLAX_PUBLIC_HEADERS})
-    string(REGEX REPLACE "\\.hpp$" "" name ${header})
-    string(REPLACE "/" "_" name ${name})
-    add_test(NAME header_${name}
-        COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/headers/run.py
-                --cxx ${CMAKE_CXX_COMPILER} --out ${CMAKE_CURRENT_BINARY_DIR}/headers -j 1 ${header}
-                -- ${PARALLAX_CHECK_FLAGS})
-endforeach()
+if(PARALLAX_HEADER_CHECKS)
+    file(GLOB_RECURSE PARALLAX_PUBLIC_HEADERS CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include/parallax
+        ${PROJECT_SOURCE_DIR}/include/parallax/*.hpp)
+    list(FILTER PARALLAX_PUBLIC_HEADERS EXCLUDE REGEX "(^|/)detail/")
+    foreach(header ${PARALLAX_PUBLIC_HEADERS})
+        string(REGEX REPLACE "\\.hpp$" "" name ${header})
+        string(REPLACE "/" "_" name ${name})
+        add_test(NAME header_${name}
+            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/headers/run.py
+                    --cxx ${CMAKE_CXX_COMPILER} --out ${CMAKE_CURRENT_BINARY_DIR}/headers -j 1 ${header}
+                    -- ${PARALLAX_CHECK_FLAGS})
+    endforeach()
+endif()
