@@ -44,11 +44,13 @@ void max_pool2d_forward_rows(const MaxPool2dGeometry& g, const T* x, T* y, std::
                         }
                         continue;
                     }
-                    for (std::size_t c = 0; c < g.c; ++c)
-                        if (xe[c] > yo[c] || std::isnan(xe[c])) {
-                            yo[c] = xe[c];
-                            ao[c] = std::uint32_t(off + c);
-                        }
+                    // Selects, not branches, so the channel loop vectorises (v != v: NaN wins, as torch).
+                    for (std::size_t c = 0; c < g.c; ++c) {
+                        const T v = xe[c];
+                        const bool take = v > yo[c] || v != v;
+                        yo[c] = take ? v : yo[c];
+                        ao[c] = take ? std::uint32_t(off + c) : ao[c];
+                    }
                 }
         }
     }
