@@ -343,27 +343,33 @@ struct ShadeFrame {
     float inv_f;               // metres per output pixel at unit depth
 };
 
+// Both shading paths start here: depth z = 1 / inverse depth (1 / 0 = +inf: sky) and the world
+// point eye + z ray of each sample, ray = ray0 + i step (plain loops the compiler vectorizes).
+// Returns ray0, the (unnormalised) ray of sample 0, which shading needs again.
+inline Eigen::Vector3f span_depth_and_points(const ShadeFrame& f, const RasterBuffers& buf, int y, int x0, int n, ShadedSpan& out) noexcept
+{
+    const float* PARALLAX_RESTRICT iz = buf.inv_depth.data() + std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
+    for (int i = 0; i < n; ++i) out.z[i] = 1.f / iz[i];
+    const Eigen::Vector3f ray0 = f.rotation * Eigen::Vector3f((float(x0) - f.cx) / f.fx, (float(y) - f.cy) / f.fy, 1.f);
+    const float ex = f.eye.x(), ey = f.eye.y(), ez = f.eye.z(), rx = ray0.x(), ry = ray0.y(), rz = ray0.z();
+    const float sx = f.step.x(), sy = f.step.y(), sz = f.step.z();
+    for (int i = 0; i < n; ++i) {
+        const float fi = float(i), z = out.z[i];
+        out.px[i] = ex + z * (rx + fi * sx);
+        out.py[i] = ey + z * (ry + fi * sy);
+        out.pz[i] = ez + z * (rz + fi * sz);
+    }
+    return ray0;
+}
+
 // shade_span's scalar reference: per-sample classification, the noise samples compacted into one
 // fractal_noise_span call.
 template <class Arch>
 inline void shade_span_reference(const Scene& scene, const ShadeFrame& f, const RasterBuffers& buf, int y, int x0, int n,
                                  ShadedSpan& out) noexcept
 {
-    const std::size_t row = std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
-    const float* PARALLAX_RESTRICT iz = buf.inv_depth.data() + row;
-    const std::uint32_t* PARALLAX_RESTRICT ids = buf.triangle.data() + row;
-    for (int i = 0; i < n; ++i) out.z[i] = 1.f / iz[i];  // 1 / 0 = +inf: sky
-    const Eigen::Vector3f ray0 = f.rotation * Eigen::Vector3f((float(x0) - f.cx) / f.fx, (float(y) - f.cy) / f.fy, 1.f);
-    {  // world points eye + z ray, ray = ray0 + i step: plain loops the compiler vectorizes
-        const float ex = f.eye.x(), ey = f.eye.y(), ez = f.eye.z(), rx = ray0.x(), ry = ray0.y(), rz = ray0.z();
-        const float sx = f.step.x(), sy = f.step.y(), sz = f.step.z();
-        for (int i = 0; i < n; ++i) {
-            const float fi = float(i), z = out.z[i];
-            out.px[i] = ex + z * (rx + fi * sx);
-            out.py[i] = ey + z * (ry + fi * sy);
-            out.pz[i] = ez + z * (rz + fi * sz);
-        }
-    }
+    const Eigen::Vector3f ray0 = span_depth_and_points(f, buf, y, x0, n, out);
+    const std::uint32_t* PARALLAX_RESTRICT ids = buf.triangle.data() + std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
     const Lighting& light = scene.lighting;
     const auto& triangles = scene.triangles();
     const auto& materials = scene.materials();
@@ -465,21 +471,8 @@ inline void shade_span(const Scene& scene, const ShadeFrame& f, const RasterBuff
         using U = xsimd::batch<std::uint32_t, Arch>;
         using I = xsimd::batch<std::int32_t, Arch>;
         static_assert(B::size <= 16, "parallax::render::shade_span: batches wider than 16 lanes overrun the padding");
-        const std::size_t row = std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
-        const float* PARALLAX_RESTRICT iz = buf.inv_depth.data() + row;
-        const std::uint32_t* PARALLAX_RESTRICT ids = buf.triangle.data() + row;
-        for (int i = 0; i < n; ++i) out.z[i] = 1.f / iz[i];  // 1 / 0 = +inf: sky
-        const Eigen::Vector3f ray0 = f.rotation * Eigen::Vector3f((float(x0) - f.cx) / f.fx, (float(y) - f.cy) / f.fy, 1.f);
-        {  // world points eye + z ray, ray = ray0 + i step: plain loops the compiler vectorizes
-            const float ex = f.eye.x(), ey = f.eye.y(), ez = f.eye.z(), rx = ray0.x(), ry = ray0.y(), rz = ray0.z();
-            const float sx = f.step.x(), sy = f.step.y(), sz = f.step.z();
-            for (int i = 0; i < n; ++i) {
-                const float fi = float(i), z = out.z[i];
-                out.px[i] = ex + z * (rx + fi * sx);
-                out.py[i] = ey + z * (ry + fi * sy);
-                out.pz[i] = ez + z * (rz + fi * sz);
-            }
-        }
+        const Eigen::Vector3f ray0 = span_depth_and_points(f, buf, y, x0, n, out);
+        const std::uint32_t* PARALLAX_RESTRICT ids = buf.triangle.data() + std::size_t(y) * std::size_t(buf.width) + std::size_t(x0);
         const Lighting& light = scene.lighting;
         const auto& triangles = scene.triangles();
         const auto& materials = scene.materials();
