@@ -4,40 +4,11 @@
 Reads lines "name H W C heads window shift batch" on stdin, prints "name fwd_seconds fwdbwd_seconds"
 (median of runs; thread CPU time with one thread, wall time otherwise). Run with /usr/bin/python3
 (Debian's python3-torch)."""
-import sys, time, statistics
+import os, sys, time, statistics
 import torch
-import torch.nn as nn
 
-
-class WindowAttention(nn.Module):
-    def __init__(self, dim, ws, heads):
-        super().__init__()
-        self.ws, self.heads = ws, heads
-        self.scale = (dim // heads) ** -0.5
-        self.relative_position_bias_table = nn.Parameter(torch.randn((2 * ws - 1) ** 2, heads) * 0.02)
-        coords = torch.stack(torch.meshgrid(torch.arange(ws), torch.arange(ws), indexing="ij")).flatten(1)
-        rel = (coords[:, :, None] - coords[:, None, :]).permute(1, 2, 0).contiguous()
-        rel[:, :, 0] += ws - 1
-        rel[:, :, 1] += ws - 1
-        rel[:, :, 0] *= 2 * ws - 1
-        self.register_buffer("relative_position_index", rel.sum(-1))
-        self.qkv = nn.Linear(dim, dim * 3)
-        self.proj = nn.Linear(dim, dim)
-
-    def forward(self, x, mask):
-        B_, N, C = x.shape
-        qkv = self.qkv(x).reshape(B_, N, 3, self.heads, C // self.heads).permute(2, 0, 3, 1, 4)
-        q, k, v = qkv[0] * self.scale, qkv[1], qkv[2]
-        attn = q @ k.transpose(-2, -1)
-        bias = self.relative_position_bias_table[self.relative_position_index.view(-1)].view(N, N, -1).permute(2, 0, 1)
-        attn = attn + bias.unsqueeze(0)
-        if mask is not None:
-            nW = mask.shape[0]
-            attn = attn.view(B_ // nW, nW, self.heads, N, N) + mask.unsqueeze(1).unsqueeze(0)
-            attn = attn.view(-1, self.heads, N, N)
-        attn = attn.softmax(-1)
-        x = (attn @ v).transpose(1, 2).reshape(B_, N, C)
-        return self.proj(x)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
+from make_golden_nets import WindowAttention  # noqa: E402  (the parity tests' reference)
 
 
 def block_attention(attn, x, H, W, ws, shift, mask):
