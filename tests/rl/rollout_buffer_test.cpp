@@ -44,3 +44,31 @@ TEST_CASE("RolloutBuffer: GAE matches a hand computation, episodes cut at done, 
     CHECK(buf.advantages[3] == doctest::Approx(1.368));
     CHECK(buf.advantages[1] == doctest::Approx(0.98496));
 }
+
+TEST_CASE("RolloutBuffer: gather copies the chosen transitions in the given order")
+{
+    rl::RolloutBuffer<2, 1> buf(2, 2);  // 4 transitions
+    for (std::size_t i = 0; i < 4; ++i) {
+        buf.observations[2 * i] = float(10 * i), buf.observations[2 * i + 1] = float(10 * i + 1);
+        buf.actions[i] = float(100 + i);
+        buf.log_probs[i] = -float(i);
+        buf.returns[i] = float(i) / 2;
+        buf.advantages[i] = float(i) * 3;
+    }
+    const std::size_t idx[] = {3, 0};
+    float obs[4], act[2], logp[2], ret[2];
+    double adv[2];
+    buf.gather(idx, 2, obs, act, logp, ret, adv);
+    CHECK(obs[0] == 30.f);
+    CHECK(obs[1] == 31.f);
+    CHECK(obs[2] == 0.f);
+    CHECK(obs[3] == 1.f);
+    CHECK(act[0] == 103.f);
+    CHECK(act[1] == 100.f);
+    CHECK(logp[0] == -3.f);
+    CHECK(logp[1] == 0.f);
+    CHECK(ret[0] == 1.5f);
+    CHECK(ret[1] == 0.f);
+    CHECK(adv[0] == 9.0);
+    CHECK(adv[1] == 0.0);
+}

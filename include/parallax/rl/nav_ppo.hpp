@@ -236,20 +236,13 @@ public:
             shuffle.shuffle(order.begin(), order.end());
             for (std::size_t start = 0; start + mb <= n; start += mb) {
                 Context ctx{Mode::train, pool_, rng_.split(5).split(counters_[1]).split(batches)};
-                for (std::size_t j = 0; j < mb; ++j) {
-                    const std::size_t i = order[start + j];
-                    std::copy_n(buffer_.observations.data() + i * observation_dim, observation_dim, x.sample(j));
-                    std::copy_n(buffer_.actions.data() + i * action_dim, action_dim, actions.data() + j * action_dim);
-                    old_logp[j] = buffer_.log_probs[i];
-                    returns[j] = buffer_.returns[i];
-                    adv[j] = buffer_.advantages[i];
-                    if constexpr (end_to_end) {
-                        constexpr float scale = 1.f / 255.f;
-                        const std::uint8_t* img = images_.data() + i * image_bytes;
+                buffer_.gather(order.data() + start, mb, x.data(), actions.data(), old_logp.data(), returns.data(), adv.data());
+                if constexpr (end_to_end) {
+                    constexpr float scale = 1.f / 255.f;
+                    for (std::size_t j = 0; j < mb; ++j) {
+                        const std::uint8_t* img = images_.data() + order[start + j] * image_bytes;
                         for (std::size_t k = 0; k < image_bytes; ++k) mb_images.sample(j)[k] = float(img[k]) * scale;
                     }
-                }
-                if constexpr (end_to_end) {
                     fx_.forward(mb_images, feats.data(), ctx);
                     for (std::size_t j = 0; j < mb; ++j) std::copy_n(feats.data() + j * feature_size, feature_size, x.sample(j));
                 }

@@ -237,14 +237,7 @@ public:
         for (std::size_t epoch = 0; epoch < cfg_.n_epochs; ++epoch) {
             shuffle.shuffle(order.begin(), order.end());
             for (std::size_t start = 0; start + mb <= n; start += mb) {
-                for (std::size_t j = 0; j < mb; ++j) {
-                    const std::size_t i = order[start + j];
-                    std::copy_n(buffer_.observations.data() + i * ObsDim, ObsDim, x.sample(j));
-                    std::copy_n(buffer_.actions.data() + i * ActDim, ActDim, actions.data() + j * ActDim);
-                    old_logp[j] = buffer_.log_probs[i];
-                    returns[j] = buffer_.returns[i];
-                    adv[j] = buffer_.advantages[i];
-                }
+                buffer_.gather(order.data() + start, mb, x.data(), actions.data(), old_logp.data(), returns.data(), adv.data());
                 if (cfg_.normalize_advantage) normalize_advantages(adv);
 
                 net_.pi.forward(x, mean, pi_cache, ctx);

@@ -9,6 +9,7 @@
 
 #include "parallax/config.hpp"
 
+#include <algorithm>
 #include <cstddef>
 #include <vector>
 
@@ -46,6 +47,20 @@ struct RolloutBuffer {
         returns.assign(n, 0.f);
     }
     std::size_t size() const noexcept { return steps * envs; }
+
+    // The transitions idx[0 .. n) as one minibatch: observation rows into obs (n x ObsDim), actions into
+    // act (n x ActDim), and the per-step values PPO's loss reads.
+    void gather(const std::size_t* idx, std::size_t n, float* obs, float* act, float* log_prob, float* ret, double* adv) const
+    {
+        for (std::size_t j = 0; j < n; ++j) {
+            const std::size_t i = idx[j];
+            std::copy_n(observations.data() + i * ObsDim, ObsDim, obs + j * ObsDim);
+            std::copy_n(actions.data() + i * ActDim, ActDim, act + j * ActDim);
+            log_prob[j] = log_probs[i];
+            ret[j] = returns[i];
+            adv[j] = advantages[i];
+        }
+    }
 
     // `last_values[e]`: V of each environment's observation after the last step (ignored where done).
     void compute_gae(const float* last_values, double gamma, double lambda)
