@@ -1,8 +1,9 @@
 // examples/make_stereo_dataset.cpp: the AvoidBench-outdoor-like stereo dataset of the thesis's
-// Table III (224x224, baselines 0.5 m and 1.0 m, 20,000 training and 4,000 test pairs).
+// Table III (224x224, baselines 0.5 m and 1.0 m, 20,000 training and 4,000 test pairs); --scene=indoor
+// makes the same from the warehouse world instead (stereo benches want both kinds of texture).
 //
 // Camera poses follow flight-like paths (spawn line to goal line, weaving, 1.5-4 m high, yawing
-// and slightly pitching) through outdoor worlds generated per group of `pairs_per_scene` pairs, and
+// and slightly pitching) through outdoor (or indoor) worlds generated per group of `pairs_per_scene` pairs, and
 // never start inside an obstacle. Each baseline becomes one dataset folder in the layout of
 // docs/CONVENTIONS.md ("Stereo dataset folder"): <out>/baseline_0.50m/{manifest.json, train/, test/}.
 // Every pair is a pure function of (seed, split, index), so the run resumes: files already there are
@@ -19,6 +20,7 @@
 #include "parallax/render/scenes.hpp"
 #include "parallax/render/stereo.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -41,11 +43,13 @@ struct DatasetConfig {
     bool supersample = true;
     std::size_t threads = 0;  // 0: PARALLAX_NUM_THREADS or every core
     std::string out = "data/stereo";
+    std::string scene = "outdoor";  // or "indoor"
     template <class V>
     void fields(V& v)
     {
         v("seed", seed), v("train", train), v("test", test), v("baselines", baselines), v("size", size), v("hfov", hfov);
         v("pairs_per_scene", pairs_per_scene), v("supersample", supersample), v("threads", threads), v("out", out);
+        v("scene", scene);
     }
 };
 
@@ -65,7 +69,8 @@ Pose path_pose(const render::World& w, Rng path, std::size_t k, std::size_t n)
         const float t = (float(k) + r.uniform()) / float(n);
         const float x = -1.8f + 33.8f * t;
         const float weave = amp * std::sin(6.2832f * freq * t + phase);
-        const float y = y0 + (y1 - y0) * t + weave + (attempt ? r.uniform(-2.f, 2.f) : 0.f);
+        float y = y0 + (y1 - y0) * t + weave + (attempt ? r.uniform(-2.f, 2.f) : 0.f);
+        if (w.bounds.walls) y = std::clamp(y, w.bounds.y_min + 1.f, w.bounds.y_max - 1.f);  // the weave may reach the walls
         const float z = z0 + (z1 - z0) * t + 0.3f * std::sin(9.f * t + phase);
         // Heading along the path's tangent plus a look-around, slight pitch and roll.
         const float dydx = ((y1 - y0) + amp * 6.2832f * freq * std::cos(6.2832f * freq * t + phase)) / 33.8f;
@@ -84,10 +89,21 @@ Pose path_pose(const render::World& w, Rng path, std::size_t k, std::size_t n)
     }
 }
 
+// One world per group of pairs, a pure function of the rng.
+render::World make_world(const DatasetConfig& cfg, Rng& rng)
+{
+    if (cfg.scene == "indoor") return render::make_indoor(render::IndoorParams::training(rng), rng);
+    return render::make_outdoor(render::OutdoorParams::training(rng), rng);
+}
+
 int main(int argc, char** argv)
 {
     DatasetConfig cfg;
     if (io::apply_command_line(cfg, argc, argv).help) return std::puts(io::to_json(cfg).dump(2).c_str()), 0;
+    if (cfg.scene != "outdoor" && cfg.scene != "indoor") {
+        std::fprintf(stderr, "make_stereo_dataset: --scene must be outdoor or indoor, not '%s'\n", cfg.scene.c_str());
+        return 1;
+    }
     ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
     const auto k = render::Intrinsics::from_hfov(cfg.size, cfg.size, float(cfg.hfov));
     const std::size_t counts[2] = {cfg.train, cfg.test};
@@ -103,7 +119,7 @@ int main(int argc, char** argv)
                       {"cx", k.cx}, {"cy", k.cy}, {"seed", cfg.seed}, {"hfov_degrees", cfg.hfov},
                       {"pixel_centres", "integer"}, {"pose", "left camera, world from camera (x right, y down, z forward)"},
                       {"splits", {{"train", cfg.train}, {"test", cfg.test}}}, {"pairs_per_scene", cfg.pairs_per_scene},
-                      {"supersample", cfg.supersample}, {"scene", "outdoor"}};
+                      {"supersample", cfg.supersample}, {"scene", cfg.scene}};
         std::vector<std::vector<Pose>> poses(2);
         for (int s = 0; s < 2; ++s) {
             poses[s].resize(counts[s]);
@@ -111,7 +127,7 @@ int main(int argc, char** argv)
             pool.parallel_for(scenes, [&](std::size_t a, std::size_t b) {
                 for (std::size_t sc = a; sc < b; ++sc) {
                     Rng rng = Rng(cfg.seed).split(std::uint64_t(s)).split(sc);
-                    const render::World w = render::make_outdoor(render::OutdoorParams::training(rng), rng);
+                    const render::World w = make_world(cfg, rng);
                     const Rng path = rng.split(1);
                     for (std::size_t i = sc * cfg.pairs_per_scene; i < std::min(counts[s], (sc + 1) * cfg.pairs_per_scene); ++i)
                         poses[s][i] = path_pose(w, path, i - sc * cfg.pairs_per_scene, cfg.pairs_per_scene);
@@ -166,7 +182,7 @@ int main(int argc, char** argv)
                             if (!(fs::exists(pl) && fs::exists(pr) && fs::exists(pd))) {
                                 if (!world) {
                                     Rng rng = Rng(cfg.seed).split(std::uint64_t(s)).split(sc);
-                                    world = render::make_outdoor(render::OutdoorParams::training(rng), rng);
+                                    world = make_world(cfg, rng);
                                 }
                                 const auto [cl, cr] = rig.cameras(poses[s][i].body_rotation, poses[s][i].body_position);
                                 render::render(world->scene, cl, left, {.supersample = cfg.supersample});

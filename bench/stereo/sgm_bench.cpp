@@ -1,9 +1,13 @@
 // bench/stereo/sgm_bench.cpp: parallax::vision::StereoSgm against OpenCV's StereoSGBM on synthetic
 // textured pairs with exact ground-truth disparity, at 224x224 and 375x1242, 64 disparities, and on
-// rendered pairs of a parallax stereo folder (examples/make_stereo_dataset) when one is given.
+// rendered pairs of parallax stereo folders (examples/make_stereo_dataset, outdoor and --scene=indoor)
+// when they are given.
 //
-// Time: the median of several runs with the same thread count for both; the runs of all matchers are
-// interleaved (one run of each per round), so load from other processes falls on all of them alike.
+// Time: the median of several runs on the first pair of a set, with the same thread count for both;
+// the runs of all matchers are interleaved (one run of each per round), so load from other processes
+// falls on all of them alike. Accuracy is pooled over all pairs of a set: 10 synthetic pairs at
+// 224x224 and 3 at 375x1242 (one pair's rates swing by more than the gaps between the matchers), and
+// up to 40 test pairs of each folder.
 // "cpu" is the process CPU time of a run (all threads), less sensitive to that load than wall time.
 // Accuracy is printed on two footings, because the matchers trade density for precision differently:
 //   "bad>1/bad>3": unmatched pixels count as bad (KITTI/Middlebury style; favours dense output).
@@ -16,17 +20,22 @@
 // (Hirschmueller 2008, sec. 3.4) and with the uniqueness test drops more pixels, most of them wrong.
 // So the last block compares each of our modes with its OpenCV counterpart (8/4 paths: MODE_HH,
 // 3-way: MODE_SGBM_3WAY) on the same mask: the pixels that both matched. Columns x < 64 are skipped
-// (both leave them empty); ground-truth pixels occluded in the right view are not counted.
+// (both leave them empty); ground-truth pixels occluded in the right view are not counted (rendered
+// ground truth is masked with mask_right_occlusions), nor rendered points nearer than the disparity
+// range reaches (d > 63: no matcher here can find them); the set's header line says how many.
 // OpenCV is compiled in when its headers are on the include path: build with bench/stereo/run.sh
 // (adds pkg-config opencv4); the CMake target links it when pkg-config finds opencv4.
-//   bench/stereo/run.sh [threads] [stereo_folder]     # or: build/bench/sgm_bench [threads] [stereo_folder]
+//   bench/stereo/run.sh [threads] [stereo_folder...]     # or: build/bench/sgm_bench [threads] [stereo_folder...]
 #include "bench.hpp"
 
+#include "parallax/io/read_file.hpp"
 #include "parallax/vision/color.hpp"
 #include "parallax/vision/disparity_metrics.hpp"
 #include "parallax/vision/sgm.hpp"
 #include "parallax/vision/stereo_folder.hpp"
 #include "parallax/vision/synthetic_stereo.hpp"
+
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -78,7 +87,7 @@ void opencv_disparity(cv::StereoSGBM& m, const SyntheticStereo& p, Image<float>&
 int main(int argc, char** argv)
 {
     const std::size_t threads = argc > 1 ? std::size_t(std::atoi(argv[1])) : default_thread_count();
-    bench::print_machine("StereoSgm vs OpenCV StereoSGBM (synthetic pairs with exact disparity)");
+    bench::print_machine("StereoSgm vs OpenCV StereoSGBM (synthetic and rendered pairs with ground-truth disparity)");
     std::printf("# threads: %zu for both\n", threads);
     ThreadPool pool(threads);
 #if defined(SGM_BENCH_OPENCV)
@@ -93,32 +102,56 @@ int main(int argc, char** argv)
         std::size_t w, h;
     };
     std::vector<std::pair<std::string, std::vector<SyntheticStereo>>> sets;
+    std::vector<std::string> notes;  // per set: what the ground truth leaves out
     for (const Size s : {Size{224, 224}, Size{1242, 375}}) {
-        Rng rng(2023);
         char title[128];
         std::snprintf(title, sizeof title, "synthetic %zux%zu", s.h, s.w);
-        sets.push_back({title, {make_synthetic_stereo(s.w, s.h, 0.9f * float(nd), rng)}});
-    }
-    if (argc > 2) {
-        // Rendered pairs: ground-truth disparity fx B / depth of the left view; no depth = unknown.
-        StereoFolder folder(argv[2]);
         std::vector<SyntheticStereo> pairs;
+        for (std::uint64_t k = 0; k < (s.w == 224 ? 10u : 3u); ++k) {
+            Rng rng(2023 + k);  // the first pair (seed 2023) is the one timed
+            pairs.push_back(make_synthetic_stereo(s.w, s.h, 0.9f * float(nd), rng));
+        }
+        sets.push_back({title, std::move(pairs)});
+        notes.push_back("occluded pixels are unknown in the generator's ground truth");
+    }
+    for (int a = 2; a < argc; ++a) {
+        // Rendered pairs: ground-truth disparity fx B / depth of the left view; no depth (sky) = unknown.
+        StereoFolder folder(argv[a]);
+        std::vector<SyntheticStereo> pairs;
+        std::size_t known = 0, occluded = 0, beyond = 0;
         for (std::size_t i : folder.indices("test")) {
-            if (pairs.size() == 10) break;
+            if (pairs.size() == 40) break;
             auto smp = folder.load(i);
             SyntheticStereo p{rgb_to_grey(smp.left.view()), rgb_to_grey(smp.right.view()), Image<float>(folder.width(), folder.height(), 1)};
             for (std::size_t k = 0; k < p.disparity.size(); ++k) {
                 const float z = smp.depth.data()[k];
                 p.disparity.data()[k] = z > 0 ? float(folder.fx() * smp.info.baseline / z) : -1.f;
             }
+            const Image<float> all = p.disparity;
+            mask_right_occlusions(p.disparity.view());
+            for (std::size_t y = 0; y < all.height(); ++y)
+                for (std::size_t x = std::size_t(nd); x < all.width(); ++x) {
+                    if (!(all(y, x) >= 0)) continue;
+                    ++known;
+                    if (!valid_disparity(p.disparity(y, x))) ++occluded;
+                    else if (p.disparity(y, x) > float(nd - 1)) ++beyond, p.disparity(y, x) = invalid_disparity;
+                }
             pairs.push_back(std::move(p));
         }
-        sets.push_back({"rendered pairs of " + std::string(argv[2]), std::move(pairs)});
+        const auto bytes = io::read_file(folder.root() / "manifest.json");  // StereoFolder checked it
+        const nlohmann::json manifest = nlohmann::json::parse(bytes.begin(), bytes.end());
+        sets.push_back({"rendered " + manifest.value("scene", std::string("?")) + " pairs of " + std::string(argv[a]), std::move(pairs)});
+        char note[160];
+        std::snprintf(note, sizeof note, "of the pixels with depth, not counted: %.1f%% occluded in the right view, %.1f%% beyond d = %d",
+                      known ? 100.0 * double(occluded) / double(known) : 0.0, known ? 100.0 * double(beyond) / double(known) : 0.0, nd - 1);
+        notes.push_back(note);
     }
-    for (const auto& [title, pairs] : sets) {
+    for (std::size_t set = 0; set < sets.size(); ++set) {
+        const auto& [title, pairs] = sets[set];
         if (pairs.empty()) continue;
-        std::printf("\n%s: %zu pair(s) of %zux%zu, %d disparities, %d interleaved runs (median time per pair)\n", title.c_str(), pairs.size(),
-                    pairs[0].left.height(), pairs[0].left.width(), nd, runs);
+        std::printf("\n%s: %zu pair(s) of %zux%zu, %d disparities, %d interleaved runs on the first (median time per pair)\n", title.c_str(),
+                    pairs.size(), pairs[0].left.height(), pairs[0].left.width(), nd, runs);
+        std::printf("  ground truth: %s\n", notes[set].c_str());
         const SyntheticStereo& pair = pairs[0];
 
         // The vector kernels must reproduce the scalar reference before anything is timed.

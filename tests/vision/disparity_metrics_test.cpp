@@ -136,3 +136,23 @@ TEST_CASE("bad_pixel_rates_interpolated: a hole left after the fill counts as ba
     CHECK(r.density == doctest::Approx(3.0 / 6));
     CHECK(r.mean_abs_error == doctest::Approx(0.0));
 }
+
+TEST_CASE("mask_right_occlusions: background hidden behind a nearer box is marked unknown")
+{
+    // Background at d = 1, a box at d = 4 over x = 5..7: in the right view the box covers 1..3 and
+    // hides the background points landing on 2 and 3 (x = 3, 4); x = 2 lands on the box's edge pixel.
+    auto gt = rows({{1, 1, 1, 1, 1, 4, 4, 4, 1, 1}});
+    mask_right_occlusions(gt.view());
+    check_rows(gt, {{1, 1, 1, hole, hole, 4, 4, 4, 1, 1}});
+    auto strict = rows({{1, 1, 1, 1, 1, 4, 4, 4, 1, 1}});
+    mask_right_occlusions(strict.view(), 0.f);
+    check_rows(strict, {{1, 1, 1, hole, hole, 4, 4, 4, 1, 1}});  // x = 2 ties with the edge: not strictly behind
+    // A slope the right view sees (x - d increasing) and unknown pixels (sky) hide nothing; a surface
+    // turned away from the right camera (x - d falling by more than the tolerance) is hidden.
+    auto slope = rows({{0, 0.9f, 1.8f, 2.7f, hole, 2.f, hole}});
+    mask_right_occlusions(slope.view(), 0.f);
+    check_rows(slope, {{0, 0.9f, 1.8f, 2.7f, hole, 2.f, hole}});
+    auto away = rows({{5, 6.2f, 7.4f, 8.6f}});  // x - d: -5, -5.2, -5.4, -5.6
+    mask_right_occlusions(away.view());
+    check_rows(away, {{hole, 6.2f, 7.4f, 8.6f}});
+}

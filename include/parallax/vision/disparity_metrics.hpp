@@ -12,6 +12,8 @@
 // 2015 devkit's D1 also requires the error to exceed 5 % of gt; that variant is not provided):
 //   auto k = parallax::vision::bad_pixel_rates_interpolated(gt.view(), disp.view(), 64);
 //   interpolate_background(disp.view());   // the fill alone, in place
+// Ground truth made from a depth map (rendered pairs) also holds points the right view does not see;
+// mask_right_occlusions(gt.view()) marks them unknown, as synthetic_stereo.hpp's ground truth is.
 #pragma once
 
 #include "parallax/config.hpp"
@@ -20,6 +22,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 
 namespace parallax::vision {
 
@@ -58,6 +61,27 @@ inline BadPixelRates bad_pixel_rates(ImageView<const float> gt, ImageView<const 
     r.density = double(matched) / double(r.pixels);
     r.mean_abs_error = matched ? abs_sum / double(matched) : 0;
     return r;
+}
+
+// Marks unknown (-1) the left-view ground-truth pixels that are occluded in the right view. Point x
+// with disparity d lands on right pixel x - d; a point x' > x that lands further left (x' - d' <
+// x - d - tolerance) must be nearer and hides it (the right camera looks from +x). One right-to-left
+// pass per row with the running minimum of x' - d'. Unknown pixels (sky) hide nothing. A point within
+// `tolerance` pixels of the occluder's edge counts as seen (the edge pixel mixes both surfaces).
+inline void mask_right_occlusions(ImageView<float> gt, float tolerance = 0.5f)
+{
+    PARALLAX_ASSERT(gt.channels == 1, "parallax::vision::mask_right_occlusions: the disparity map must have one channel");
+    for (std::size_t y = 0; y < gt.height; ++y) {
+        float* row = gt.row(y);
+        float nearest = std::numeric_limits<float>::infinity();  // min over x' > x of x' - d'
+        for (std::size_t x = gt.width; x-- > 0;) {
+            const float d = row[x];
+            if (!(d >= 0)) continue;
+            const float at = float(x) - d;
+            if (nearest < at - tolerance) row[x] = -1.f;
+            nearest = std::min(nearest, at);
+        }
+    }
 }
 
 // Fills every invalid disparity (< 0 or NaN) as the KITTI devkit's interpolateBackground does.
