@@ -155,9 +155,11 @@ int main(int argc, char** argv)
         const SyntheticStereo& pair = pairs[0];
 
         // The vector kernels must reproduce the scalar reference before anything is timed.
-        for (const SgmPaths paths : {SgmPaths::eight, SgmPaths::three_way}) {
+        for (const auto& [cost, paths] : {std::pair{SgmCost::census, SgmPaths::eight}, std::pair{SgmCost::census, SgmPaths::three_way},
+                                         std::pair{SgmCost::birchfield_tomasi, SgmPaths::eight}}) {
             SgmOptions fast, ref;
             fast.num_disparities = ref.num_disparities = nd;
+            fast.cost = ref.cost = cost;
             fast.paths = ref.paths = paths;
             ref.reference_kernels = true;
             const auto a = StereoSgm(fast).match(pair.left.view(), pair.right.view(), &pool);
@@ -167,7 +169,7 @@ int main(int argc, char** argv)
                 return 1;
             }
         }
-        std::printf("  check: SIMD kernels == scalar reference, 8 paths and 3-way (%s)\n",
+        std::printf("  check: SIMD kernels == scalar reference, census 8 paths and 3-way, BT 8 paths (%s)\n",
                     vision::detail::sgm_has_simd ? bench::simd().c_str() : "no SIMD");
 
         struct Matcher {
@@ -201,7 +203,8 @@ int main(int argc, char** argv)
                              Ours{"parallax census, 3-way", SgmCost::census, SgmPaths::three_way, false, cv_3way},
                              Ours{"parallax BT 3x3, 8 paths", SgmCost::birchfield_tomasi, SgmPaths::eight, false, cv_hh},
                              Ours{"parallax census, 8 paths, scalar", SgmCost::census, SgmPaths::eight, true, cv_hh},
-                             Ours{"parallax census, 3-way, scalar", SgmCost::census, SgmPaths::three_way, true, cv_3way}}) {
+                             Ours{"parallax census, 3-way, scalar", SgmCost::census, SgmPaths::three_way, true, cv_3way},
+                             Ours{"parallax BT 3x3, 8 paths, scalar", SgmCost::birchfield_tomasi, SgmPaths::eight, true, cv_hh}}) {
             SgmOptions opt;
             opt.num_disparities = nd;
             opt.cost = o.cost;

@@ -146,6 +146,78 @@ TEST_CASE("sgm: census cost is the Hamming distance of 9x7 census codes")
         CHECK(sgm.matching_costs()[(std::size_t(y) * 20 + std::size_t(x)) * 4 + std::size_t(d)] == std::popcount(census(l, y, x) ^ census(r, y, x - d)));
 }
 
+namespace {
+// Birchfield-Tomasi from its definition (Birchfield & Tomasi 1998, eq. 1-3, symmetric form), summed
+// over the block with replicated borders, for left (y, x) against right (y, max(x - dmin - d, 0)).
+std::vector<int> naive_bt_volume(const Image<std::uint8_t>& l, const Image<std::uint8_t>& r, int dmin, int nd, int bs)
+{
+    const int w = int(l.width()), h = int(l.height()), rad = bs / 2;
+    auto px = [&](const Image<std::uint8_t>& im, int y, int x) { return int(im(std::size_t(y), std::size_t(std::clamp(x, 0, w - 1)))); };
+    // Interval spanned by the linear interpolant within half a pixel of x (the row's ends add nothing).
+    auto range = [&](const Image<std::uint8_t>& im, int y, int x) {
+        const int v = px(im, y, x), a = x > 0 ? (v + px(im, y, x - 1)) / 2 : v, b = x + 1 < w ? (v + px(im, y, x + 1)) / 2 : v;
+        return std::pair{std::min({v, a, b}), std::max({v, a, b})};
+    };
+    auto pixel = [&](int y, int x, int d) {
+        const int xr = std::max(x - dmin - d, 0);
+        const auto [llo, lhi] = range(l, y, x);
+        const auto [rlo, rhi] = range(r, y, xr);
+        const int il = px(l, y, x), ir = px(r, y, xr);
+        return std::min(std::max({0, il - rhi, rlo - il}), std::max({0, ir - lhi, llo - ir}));
+    };
+    std::vector<int> out(std::size_t(w * h * nd));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int d = 0; d < nd; ++d) {
+                int acc = 0;
+                for (int dy = -rad; dy <= rad; ++dy)
+                    for (int dx = -rad; dx <= rad; ++dx) acc += pixel(std::clamp(y + dy, 0, h - 1), std::clamp(x + dx, 0, w - 1), d);
+                out[std::size_t((y * w + x) * nd + d)] = std::min(acc, 0xFFFF - 2 * 16384);
+            }
+    return out;
+}
+}  // namespace
+
+TEST_CASE("sgm: the vector Birchfield-Tomasi cost volume equals its definition")
+{
+    Rng rng(12);
+    ThreadPool pool2(2), pool3(3);
+    struct Case {
+        std::size_t w, h;
+        int dmin, nd, bs;
+    };
+    // Odd disparity counts leave a scalar tail after the last register; a block taller than the image
+    // clamps both ways; 2 grey levels (small costs, many ties) under bs 9; black and white under bs 7;
+    // under bs 13, sums past the cap.
+    for (const Case c : {Case{41, 9, 0, 16, 3}, Case{53, 6, 3, 37, 5}, Case{23, 2, 0, 7, 3}, Case{70, 5, 1, 40, 1}, Case{29, 11, 2, 9, 9},
+                         Case{33, 8, 0, 24, 7}, Case{40, 16, 0, 8, 13}})
+        for (ThreadPool* pool : {static_cast<ThreadPool*>(nullptr), &pool2, &pool3}) {
+            Image<std::uint8_t> l(c.w, c.h, 1), r(c.w, c.h, 1);
+            const int levels = c.bs == 9 ? 2 : 256;
+            for (auto* im : {&l, &r})
+                for (auto& v : im->pixels()) v = std::uint8_t(c.bs == 7 ? 255 * rng.below(2) : rng.below(std::uint64_t(levels)));
+            if (c.bs == 13)  // a dark left view against a bright right one: costs near 255, sums near 169 * 255
+                for (std::size_t i = 0; i < l.size(); ++i) l.data()[i] = std::uint8_t(rng.below(2)), r.data()[i] = std::uint8_t(255 - rng.below(2));
+            for (bool reference : {false, true}) {
+                SgmOptions o;
+                o.cost = SgmCost::birchfield_tomasi;
+                o.min_disparity = c.dmin, o.num_disparities = c.nd, o.block_size = c.bs;
+                o.p1 = 1, o.p2 = 2;  // any valid pair: only the costs are compared
+                o.reference_kernels = reference;
+                StereoSgm sgm(o);
+                sgm.match(l.view(), r.view(), pool);
+                const auto want = naive_bt_volume(l, r, c.dmin, c.nd, c.bs);
+                const auto& got = sgm.matching_costs();
+                REQUIRE(got.size() == want.size());
+                std::size_t mismatches = 0;
+                for (std::size_t i = 0; i < got.size(); ++i) mismatches += int(got[i]) != want[i];
+                INFO("w " << c.w << " h " << c.h << " dmin " << c.dmin << " nd " << c.nd << " bs " << c.bs << " reference " << reference);
+                CHECK(mismatches == 0);
+                if (c.bs == 13) CHECK(std::count(want.begin(), want.end(), 0xFFFF - 2 * 16384) > 0);  // the cap was reached
+            }
+        }
+}
+
 TEST_CASE("sgm: accuracy on a synthetic textured pair, identical with any thread count")
 {
     Rng rng(3);

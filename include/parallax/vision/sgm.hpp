@@ -144,7 +144,8 @@ public:
             return;
         }
         if (opt_.cost == SgmCost::census) census_cost(left, right, pool);
-        else bt_cost(left, right, pool);
+        else if (opt_.reference_kernels) bt_cost<false>(left, right, pool);
+        else bt_cost<true>(left, right, pool);
         if (opt_.reference_kernels) {
             aggregate<false>(pool);
             select<false>(out, pool);
@@ -201,25 +202,55 @@ private:
         });
     }
 
+    // BT costs summed over block_size^2 (borders replicate the per-pixel costs of the edge pixels) into
+    // cost_, capped so that a path's L (cost + P2 at most above its minimum) stays in uint16.
+    static constexpr std::uint16_t bt_cap = 0xFFFF - 2 * 16384;
+    template <bool Simd>
     void bt_cost(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, ThreadPool* pool)
     {
-        const auto dmin = std::ptrdiff_t(opt_.min_disparity);
+        if constexpr (!Simd) {
+            bt_cost_reference(left, right, pool);
+        } else {
+            // Row by row: per-pixel costs, their horizontal box sums (kept for the block_size rows a
+            // vertical sum needs, each made once per chunk), then the vertical sum straight into cost_.
+            const std::size_t dmin = std::size_t(opt_.min_disparity), row = w_ * d_, bs = std::size_t(opt_.block_size);
+            const auto r = std::ptrdiff_t(bs / 2);
+            parallel_for(pool, h_, [&](std::size_t y0, std::size_t y1) {
+                detail::BtRowScratch sc;
+                std::vector<std::uint16_t> pix(row), ring(bs * row);
+                std::vector<std::size_t> tag(bs, h_);  // source row held by each ring slot; h_: none
+                std::vector<const std::uint16_t*> hp(bs), vp(bs);
+                // Rows y-r..y+r, clamped, are consecutive integers: no two share a slot (y mod bs).
+                auto hsum = [&](std::size_t yy) -> const std::uint16_t* {
+                    std::uint16_t* slot = ring.data() + (yy % bs) * row;
+                    if (tag[yy % bs] == yy) return slot;
+                    tag[yy % bs] = yy;
+                    detail::bt_prepare_row(left.row(yy), right.row(yy), w_, dmin, d_, sc);
+                    detail::bt_cost_row_simd(left.row(yy), w_, dmin, d_, pix.data(), sc);
+                    for (std::size_t x = 0; x < w_; ++x) {
+                        for (std::size_t k = 0; k < bs; ++k)
+                            hp[k] = pix.data() + std::size_t(std::clamp<std::ptrdiff_t>(std::ptrdiff_t(x + k) - r, 0, std::ptrdiff_t(w_) - 1)) * d_;
+                        detail::sum_rows_simd(hp.data(), bs, slot + x * d_, d_, 0xFFFF);
+                    }
+                    return slot;
+                };
+                for (std::size_t y = y0; y < y1; ++y) {
+                    for (std::size_t k = 0; k < bs; ++k)
+                        vp[k] = hsum(std::size_t(std::clamp<std::ptrdiff_t>(std::ptrdiff_t(y + k) - r, 0, std::ptrdiff_t(h_) - 1)));
+                    detail::sum_rows_simd(vp.data(), bs, cost_at(y, 0), row, bt_cap);
+                }
+            });
+        }
+    }
+
+    // The scalar reference: per-pixel costs of the whole image, then a direct box sum per entry.
+    void bt_cost_reference(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, ThreadPool* pool)
+    {
         // Per-pixel costs into sum_ (scratch), then the block_size^2 box sum into cost_.
         parallel_for(pool, h_, [&](std::size_t y0, std::size_t y1) {
-            std::vector<detail::BtRange> rl(w_), rr(w_);
-            for (std::size_t y = y0; y < y1; ++y) {
-                const std::uint8_t* il = left.row(y);
-                const std::uint8_t* ir = right.row(y);
-                detail::bt_ranges(il, w_, rl.data());
-                detail::bt_ranges(ir, w_, rr.data());
-                for (std::size_t x = 0; x < w_; ++x) {
-                    std::uint16_t* c = sum_at(y, x);
-                    for (std::size_t d = 0; d < d_; ++d) {
-                        const auto xr = std::size_t(std::max<std::ptrdiff_t>(std::ptrdiff_t(x) - dmin - std::ptrdiff_t(d), 0));
-                        c[d] = detail::bt_cost(il[x], rl[x], ir[xr], rr[xr]);
-                    }
-                }
-            }
+            detail::BtRowScratch sc;
+            for (std::size_t y = y0; y < y1; ++y)
+                detail::bt_cost_row_scalar(left.row(y), right.row(y), w_, std::size_t(opt_.min_disparity), d_, sum_at(y, 0), sc);
         });
         const auto r = std::ptrdiff_t(opt_.block_size / 2);
         const std::size_t row = w_ * d_;
@@ -240,7 +271,7 @@ private:
                             const auto xx = std::size_t(std::clamp<std::ptrdiff_t>(std::ptrdiff_t(x) + dx, 0, std::ptrdiff_t(w_) - 1));
                             acc += col[xx * d_ + d];
                         }
-                        dst[x * d_ + d] = std::uint16_t(std::min<std::uint32_t>(acc, 0xFFFF - 2 * 16384u));
+                        dst[x * d_ + d] = std::uint16_t(std::min<std::uint32_t>(acc, bt_cap));
                     }
             }
         });
@@ -487,7 +518,7 @@ private:
         const std::size_t row = w_ * d_, dp = d_ + 2;
         const bool census = opt_.cost == SgmCost::census;
         const bool keep = opt_.keep_volumes;
-        if (!census) bt_cost(left, right, pool);  // BT's box sum spans rows: its volume is made first
+        if (!census) bt_cost<Simd>(left, right, pool);  // BT's box sum spans rows: its volume is made first
         const bool two = pool && pool->size() >= 2;
         // Rows in flight: one without a pool; with one, about 1 MiB of costs and sums, so a thread
         // that is descheduled for a while does not stall the other at once.

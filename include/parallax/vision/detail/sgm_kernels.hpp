@@ -344,4 +344,113 @@ inline std::uint16_t bt_cost(std::uint8_t il, BtRange rl, std::uint8_t ir, BtRan
     return std::uint16_t(std::min(dl, dr));
 }
 
+// Per-pixel BT costs of one row: c[x D + d] = bt_cost(left x, right max(x - dmin - d, 0)), as
+// matching columns of the right image off its left edge the first one (census_cost_row does the
+// same). The scratch holds both rows' ranges, and the right row's values and ranges laid out reversed
+// (index W-1-xr) and padded on the far side with pixel 0's, so that pixel x's candidates are
+// contiguous in d: one vector load per register of candidates, no gather.
+struct BtRowScratch {
+    std::vector<BtRange> rl, rr;             // (W) ranges of the left and right rows
+    std::vector<std::uint16_t> v, lo, hi;    // (W + dmin + D) the right row's values and ranges, reversed
+};
+inline void bt_prepare_row(const std::uint8_t* il, const std::uint8_t* ir, std::size_t width, std::size_t dmin, std::size_t d_count,
+                           BtRowScratch& sc)
+{
+    sc.rl.resize(width), sc.rr.resize(width);
+    bt_ranges(il, width, sc.rl.data());
+    bt_ranges(ir, width, sc.rr.data());
+    const std::size_t n = width + dmin + d_count;
+    sc.v.resize(n), sc.lo.resize(n), sc.hi.resize(n);
+    for (std::size_t j = 0; j < n; ++j) {
+        const std::size_t xr = j < width ? width - 1 - j : 0;
+        sc.v[j] = ir[xr], sc.lo[j] = sc.rr[xr].lo, sc.hi[j] = sc.rr[xr].hi;
+    }
+}
+// Scalar reference: the definition, pixel by pixel.
+inline void bt_cost_row_scalar(const std::uint8_t* il, const std::uint8_t* ir, std::size_t width, std::size_t dmin, std::size_t d_count,
+                               std::uint16_t* c, BtRowScratch& sc)
+{
+    sc.rl.resize(width), sc.rr.resize(width);
+    bt_ranges(il, width, sc.rl.data());
+    bt_ranges(ir, width, sc.rr.data());
+    for (std::size_t x = 0; x < width; ++x)
+        for (std::size_t d = 0; d < d_count; ++d) {
+            const auto xr = std::size_t(std::max<std::ptrdiff_t>(std::ptrdiff_t(x) - std::ptrdiff_t(dmin + d), 0));
+            c[x * d_count + d] = bt_cost(il[x], sc.rl[x], ir[xr], sc.rr[xr]);
+        }
+}
+// out[i] = min(sum_k rows[k][i], cap), saturating: the box sums of the BT cost, horizontal (rows =
+// the costs of columns x-r..x+r, n = D) and vertical (rows = the horizontal sums of rows y-r..y+r).
+inline void sum_rows_scalar(const std::uint16_t* const* rows, std::size_t count, std::uint16_t* out, std::size_t n, std::uint16_t cap) noexcept
+{
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint32_t acc = 0;
+        for (std::size_t k = 0; k < count; ++k) acc += rows[k][i];
+        out[i] = static_cast<std::uint16_t>(std::min<std::uint32_t>(acc, cap));
+    }
+}
+
+#if !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE) && !(defined(__GNUC__) && !defined(__clang__) && !defined(__OPTIMIZE__) && defined(__AVX512BW__))
+// The same costs from bt_prepare_row's layout, a register of candidates at a time: max(0, a - b)
+// is a saturating subtraction, so the cost is exact in uint16 lanes.
+inline void bt_cost_row_simd(const std::uint8_t* il, std::size_t width, std::size_t dmin, std::size_t d_count, std::uint16_t* c,
+                             const BtRowScratch& sc) noexcept
+{
+    using B = sgm_batch;
+    for (std::size_t x = 0; x < width; ++x) {
+        const std::size_t at = width - 1 - x + dmin;
+        const std::uint16_t* v = sc.v.data() + at;
+        const std::uint16_t* lo = sc.lo.data() + at;
+        const std::uint16_t* hi = sc.hi.data() + at;
+        std::uint16_t* cx = c + x * d_count;
+        const B u(il[x]), u0(sc.rl[x].lo), u1(sc.rl[x].hi);
+        std::size_t d = 0;
+        for (; d + B::size <= d_count; d += B::size) {
+            const B vv = B::load_unaligned(v + d);
+            const B dl = xsimd::max(xsimd::ssub(u, B::load_unaligned(hi + d)), xsimd::ssub(B::load_unaligned(lo + d), u));
+            const B dr = xsimd::max(xsimd::ssub(vv, u1), xsimd::ssub(u0, vv));
+            xsimd::min(dl, dr).store_unaligned(cx + d);
+        }
+        for (; d < d_count; ++d) {
+            const int dl = std::max({0, int(il[x]) - int(hi[d]), int(lo[d]) - int(il[x])});
+            const int dr = std::max({0, int(v[d]) - int(sc.rl[x].hi), int(sc.rl[x].lo) - int(v[d])});
+            cx[d] = std::uint16_t(std::min(dl, dr));
+        }
+    }
+}
+inline void sum_rows_simd(const std::uint16_t* const* rows, std::size_t count, std::uint16_t* out, std::size_t n, std::uint16_t cap) noexcept
+{
+    using B = sgm_batch;
+    const B vcap(cap);
+    std::size_t i = 0;
+    // Saturating adds of non-negative terms give min(sum, 0xFFFF), so the cap is exact.
+    for (; i + B::size <= n; i += B::size) {
+        B acc = B::load_unaligned(rows[0] + i);
+        for (std::size_t k = 1; k < count; ++k) acc = xsimd::sadd(acc, B::load_unaligned(rows[k] + i));
+        xsimd::min(acc, vcap).store_unaligned(out + i);
+    }
+    for (; i < n; ++i) {
+        std::uint32_t acc = 0;
+        for (std::size_t k = 0; k < count; ++k) acc += rows[k][i];
+        out[i] = static_cast<std::uint16_t>(std::min<std::uint32_t>(acc, cap));
+    }
+}
+#else
+inline void bt_cost_row_simd(const std::uint8_t* il, std::size_t width, std::size_t dmin, std::size_t d_count, std::uint16_t* c,
+                             const BtRowScratch& sc) noexcept
+{
+    for (std::size_t x = 0; x < width; ++x)
+        for (std::size_t d = 0; d < d_count; ++d) {
+            const std::size_t j = width - 1 - x + dmin + d;
+            const int dl = std::max({0, int(il[x]) - int(sc.hi[j]), int(sc.lo[j]) - int(il[x])});
+            const int dr = std::max({0, int(sc.v[j]) - int(sc.rl[x].hi), int(sc.rl[x].lo) - int(sc.v[j])});
+            c[x * d_count + d] = std::uint16_t(std::min(dl, dr));
+        }
+}
+inline void sum_rows_simd(const std::uint16_t* const* rows, std::size_t count, std::uint16_t* out, std::size_t n, std::uint16_t cap) noexcept
+{
+    sum_rows_scalar(rows, count, out, n, cap);
+}
+#endif
+
 }  // namespace parallax::vision::detail
