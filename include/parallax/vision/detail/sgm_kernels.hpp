@@ -424,6 +424,11 @@ inline void sum_rows_simd(const std::uint16_t* const* rows, std::size_t count, s
     const B vcap(cap);
     std::size_t i = 0;
     // Saturating adds of non-negative terms give min(sum, 0xFFFF), so the cap is exact.
+    if (count == 3) {  // the default 3x3 block: no loop over the rows to carry
+        const std::uint16_t *a = rows[0], *b = rows[1], *c = rows[2];
+        for (; i + B::size <= n; i += B::size)
+            xsimd::min(xsimd::sadd(xsimd::sadd(B::load_unaligned(a + i), B::load_unaligned(b + i)), B::load_unaligned(c + i)), vcap).store_unaligned(out + i);
+    }
     for (; i + B::size <= n; i += B::size) {
         B acc = B::load_unaligned(rows[0] + i);
         for (std::size_t k = 1; k < count; ++k) acc = xsimd::sadd(acc, B::load_unaligned(rows[k] + i));
