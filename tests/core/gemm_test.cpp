@@ -164,3 +164,54 @@ TEST_CASE("gemm: a hand-computed 2x2 product through every transpose")
         for (int i = 0; i < 4; ++i) CHECK(c[i] == want[t][i]);
     }
 }
+
+TEST_CASE_TEMPLATE("gemm: gathered rows give the bits of the same product on their copy, as A and as B", T, float, double)
+{
+    ThreadPool pool(2);
+    struct Case {
+        std::size_t rows, seg_len, segments, other;  // gathered (rows, seg_len * segments); the other side's free size
+    };
+    // Runs shorter and longer than a register and than a K block, ragged rows at the micro-tile edges,
+    // one-register-wide C (the 12-row tiles), and products that fan out to the pool.
+    const Case cases[] = {{7, 3, 3, 16}, {25, 9, 3, 16}, {100, 48, 3, 16}, {37, 5, 2, 8},   {61, 130, 3, 40},
+                          {300, 400, 2, 33}, {1, 7, 4, 3}, {500, 48, 3, 16}, {13, 1, 9, 70}, {240, 96, 3, 64},
+                          {20, 1, 70, 10}};  // the last: more runs than the micro-kernel takes (the copied path)
+    std::uint64_t seed = 900;
+    for (const auto& cs : cases) {
+        const std::size_t K = cs.seg_len * cs.segments, stride = cs.seg_len + 5;  // runs spaced apart, like image rows
+        const std::size_t span = (cs.segments - 1) * stride + cs.seg_len;
+        const auto base = random_vector<T>(cs.rows * 3 + span + 16, seed);
+        std::vector<std::size_t> offset(cs.rows);
+        Rng rng(seed + 1);
+        for (auto& o : offset) o = std::size_t(rng.uniform_double(0, double(cs.rows * 3 + 15)));  // rows overlap, as receptive fields do
+        const GatheredRows<T> g{base.data(), offset.data(), cs.seg_len, stride};
+        std::vector<T> dense(cs.rows * K);
+        g.copy_to(cs.rows, K, dense.data());
+        for (std::size_t i = 0; i < cs.rows; ++i)
+            for (std::size_t k = 0; k < K; ++k) REQUIRE(dense[i * K + k] == base[offset[i] + k / cs.seg_len * stride + k % cs.seg_len]);
+        CAPTURE(cs.rows);
+        CAPTURE(cs.seg_len);
+        CAPTURE(cs.other);
+        for (Trans t : {Trans::no, Trans::yes}) {
+            CAPTURE(int(t));
+            const T beta = seed % 2 ? T(1) : T(0);
+            // As A: C (rows, other) = G (rows, K) * op(B).
+            const Problem<T> pa(Trans::no, t, cs.rows, cs.other, K, T(0.5), beta, 3, seed + 2);
+            for (ThreadPool* p : {static_cast<ThreadPool*>(nullptr), &pool}) {
+                std::vector<T> want = pa.c0, got = pa.c0;
+                gemm(Trans::no, t, pa.m, pa.n, K, pa.alpha, dense.data(), K, pa.b.data(), pa.ldb, beta, want.data(), pa.ldc, p);
+                gemm(g, t, pa.m, pa.n, K, pa.alpha, pa.b.data(), pa.ldb, beta, got.data(), pa.ldc, p);
+                CHECK(same_bits(got, want));
+            }
+            // As B: C (other, K) = op(A) (other, rows) * G (rows, K).
+            const Problem<T> pb(t, Trans::no, cs.other, K, cs.rows, T(1), beta, 2, seed + 3);
+            for (ThreadPool* p : {static_cast<ThreadPool*>(nullptr), &pool}) {
+                std::vector<T> want = pb.c0, got = pb.c0;
+                gemm(t, Trans::no, pb.m, pb.n, cs.rows, pb.alpha, pb.a.data(), pb.lda, dense.data(), K, beta, want.data(), pb.ldc, p);
+                gemm(t, pb.m, pb.n, cs.rows, pb.alpha, pb.a.data(), pb.lda, g, beta, got.data(), pb.ldc, p);
+                CHECK(same_bits(got, want));
+            }
+        }
+        ++seed;
+    }
+}

@@ -5,6 +5,8 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <vector>
 
 using namespace parallax;
@@ -76,6 +78,34 @@ TEST_CASE_TEMPLATE("kernels: activations, fast path equals the reference on ragg
         kernels::sigmoid_backward(yb.data(), dy.data(), a.data(), n);
         kernels::reference::sigmoid_backward(yb.data(), dy.data(), b.data(), n);
         check_close(a, b, tol<T>());
+    }
+}
+
+TEST_CASE_TEMPLATE("kernels: argmax_step, fast path equals the reference, ties keep the first and a NaN wins", T, float, double)
+{
+    for (std::size_t n : lengths) {
+        CAPTURE(n);
+        auto x = random_vector<T>(n, 300 + n), best0 = random_vector<T>(n, 400 + n);
+        std::vector<std::uint32_t> arg0(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            arg0[i] = std::uint32_t(7 * i);
+            if (i % 5 == 1) x[i] = best0[i];                                   // a tie: the earlier argmax stays
+            if (i % 7 == 2) x[i] = std::numeric_limits<T>::quiet_NaN();        // a NaN takes the place
+            if (i % 11 == 3) best0[i] = std::numeric_limits<T>::quiet_NaN();   // and, once there, stays
+        }
+        std::vector<T> a = best0, b = best0;
+        std::vector<std::uint32_t> ia = arg0, ib = arg0;
+        kernels::argmax_step(x.data(), 1000, a.data(), ia.data(), n);
+        kernels::reference::argmax_step(x.data(), 1000, b.data(), ib.data(), n);
+        CHECK(ia == ib);
+        for (std::size_t i = 0; i < n; ++i) {
+            CAPTURE(i);
+            const bool nan_best = best0[i] != best0[i], nan_x = x[i] != x[i];
+            const bool take = nan_x || (!nan_best && x[i] > best0[i]);  // the rule, stated plainly
+            CHECK(ib[i] == (take ? 1000 + std::uint32_t(i) : arg0[i]));
+            CHECK(((a[i] != a[i]) == (b[i] != b[i])));
+            if (a[i] == a[i]) CHECK(a[i] == b[i]);
+        }
     }
 }
 

@@ -151,10 +151,13 @@ TEST_CASE("Conv2d: forward matches a naive loop")
 
 TEST_CASE("Conv2d: blocks, threads and the 1x1 path agree with naive loops at a larger size")
 {
-    // 32 x 32 x 48 with a 3x3 kernel is several im2col blocks for two images.
-    using Big = Conv2dLayer<Shape<32, 32, 48>, 40, 3, 1, 1, true, double>;
+    // 32 x 128 x 64 is several blocks of padded input rows for two images, stride 1 (dx: the flipped
+    // kernel) and stride 2 (dx: col2im); 8 outputs is the one-register-wide GEMM path.
+    using Big = Conv2dLayer<Shape<32, 128, 64>, 8, 3, 1, 1, true, double>;
+    using BigStrided = Conv2dLayer<Shape<32, 128, 64>, 8, 3, 2, 1, true, double>;
     using BigPoint = Conv2dLayer<Shape<16, 16, 24>, 40, 1, 1, 0, false, double>;
     static_assert(detail::conv2d_block_rows(Big::geometry, 64, 1) < 64, "the test must span several blocks");
+    static_assert(detail::conv2d_block_rows(BigStrided::geometry, 32, 1) < 32, "the test must span several blocks");
     auto run = [](auto& l, std::uint64_t seed) {
         using L = std::remove_cvref_t<decltype(l)>;
         Rng rng(seed);
@@ -189,6 +192,8 @@ TEST_CASE("Conv2d: blocks, threads and the 1x1 path agree with naive loops at a 
     };
     Big big;
     run(big, 5);
+    BigStrided strided;
+    run(strided, 7);
     BigPoint point;
     run(point, 6);
 }

@@ -34,10 +34,32 @@
 #include <new>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 namespace parallax {
 
 enum class Trans : bool { no = false, yes = true };
+
+// A matrix read in place from scattered rows: row i is K / seg_len runs of seg_len contiguous values,
+// run s at base + row_offset[i] + s * seg_stride. A convolution's im2col matrix over a zero-padded
+// image is one (a pixel's receptive field is Kernel image rows of Kernel * C values each), so the
+// GEMMs below take it without the copy.
+template <class T>
+struct GatheredRows {
+    const T* base;
+    const std::size_t* row_offset;
+    std::size_t seg_len, seg_stride;
+    const T& at(std::size_t i, std::size_t k) const noexcept
+    {
+        return base[row_offset[i] + k / seg_len * seg_stride + k % seg_len];
+    }
+    // Rows [0, rows) and columns [0, cols) copied out, row-major: what the gathered GEMM computes with.
+    void copy_to(std::size_t rows, std::size_t cols, T* dst) const
+    {
+        for (std::size_t i = 0; i < rows; ++i)
+            for (std::size_t k = 0; k < cols; ++k) dst[i * cols + k] = at(i, k);
+    }
+};
 
 template <class T>
 void gemm_reference(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* A,
@@ -118,6 +140,25 @@ inline constexpr bool available = xsimd::has_simd_register<T, xsimd::default_arc
 template <class T>
 using batch = xsimd::batch<T, xsimd::default_arch>;
 
+// The two operands as gemm_stripe reads them: stored matrices (op = transpose or not), or gathered rows.
+template <class T>
+struct Dense {
+    Trans trans;
+    const T* data;
+    std::size_t ld;
+};
+template <class X>
+inline constexpr bool is_gathered = false;
+template <class T>
+inline constexpr bool is_gathered<GatheredRows<T>> = true;
+
+// A contiguous run of an A row inside one K block: `len` values at `offset` from the row's start.
+struct Piece {
+    std::size_t offset, len;
+};
+// Runs of gathered rows the micro-kernel takes (a conv: its kernel height); more go through a copy.
+inline constexpr std::size_t max_pieces = 64;
+
 // Tile and block sizes for T on the target, fixed at compile time.
 template <class T>
 struct Blocking {
@@ -128,6 +169,10 @@ struct Blocking {
     static constexpr bool wide_file = std::is_base_of_v<xsimd::avx512f, arch> || std::is_base_of_v<xsimd::neon64, arch>;
     static constexpr std::size_t mr = 6;
     static constexpr std::size_t nv = wide_file ? 4 : 2;
+    // When C is one register wide (16 output channels on AVX-512) a 6-row tile keeps only six
+    // sums in flight, fewer than the FMA units' latency x throughput (8 on Zen 4/5, Skylake-X):
+    // twice the rows, 12 accumulators, fit every register file here (12 + 1 + 1 of 16).
+    static constexpr std::size_t mr_narrow = 12;
     static constexpr std::size_t nr = nv * lanes;
     // K block: an MR x KC sliver of A (9 KiB) stays in L1 while the kernel sweeps the B block; 384
     // floats keep the Swin widths (96, 192, 384) in one block, so C is loaded and stored once.
@@ -355,6 +400,33 @@ void pack_b(Trans tb, const T* B, std::size_t ldb, std::size_t j0, std::size_t n
     }
 }
 
+// The same panels from gathered rows (op(B) = B): each panel row is the row's runs that fall in
+// [j0 + q, j0 + q + cols), copied a register at a time; the padding is zeroed.
+template <class T>
+void pack_b(const GatheredRows<T>& B, std::size_t j0, std::size_t nb, std::size_t k0, std::size_t kc, T* dst)
+{
+    constexpr std::size_t nr = Blocking<T>::nr, lanes = Blocking<T>::lanes;
+    using V = batch<T>;
+    for (std::size_t q = 0; q < nb; q += nr) {
+        const std::size_t cols = std::min(nr, nb - q), width = (cols + lanes - 1) / lanes * lanes;
+        for (std::size_t k = 0; k < kc; ++k) {
+            const T* row = B.base + B.row_offset[k0 + k];
+            T* d = dst + k * width;
+            for (std::size_t j = j0 + q, end = j0 + q + cols; j < end;) {
+                const std::size_t seg = j / B.seg_len, at = j - seg * B.seg_len, n = std::min(B.seg_len - at, end - j);
+                const T* src = row + seg * B.seg_stride + at;
+                T* out = d + (j - j0 - q);
+                std::size_t c = 0;
+                for (; c + lanes <= n; c += lanes) V::load_unaligned(src + c).store_unaligned(out + c);
+                if (c < n) store_partial(out + c, n - c, load_partial(src + c, n - c));
+                j += n;
+            }
+            std::fill(d + cols, d + width, T(0));
+        }
+        dst += kc * width;
+    }
+}
+
 // op(A)[i0 : i0 + rows, k0 : k0 + kc] with op(A)[i, k] = A[k * lda + i] into an MR x kc sliver,
 // k-major (dst[k * MR + r]); rows past `rows` are zero.
 template <class T>
@@ -369,28 +441,27 @@ void pack_a_transposed(const T* A, std::size_t lda, std::size_t i0, std::size_t 
             for (std::size_t r = 0; r < mr; ++r) dst[r] = r < rows ? src[r] : T(0);
 }
 
-// Where the micro-kernel reads op(A)[r, k]: MR row pointers with unit k stride (A as stored), or
-// consecutive rows at a k stride (A transposed as stored, stride lda; or a packed sliver, stride MR).
-template <class T, bool Strided>
+// Where the micro-kernel reads op(A)[r, k]: MR row pointers with unit k stride, the K block being
+// `pieces` runs at the same offsets from every row pointer (one run for A as stored; a gathered A's
+// segments otherwise), or consecutive rows at a k stride (A transposed as stored, stride lda; or a
+// packed sliver, stride MR).
+template <class T, bool Strided, std::size_t MR = Blocking<T>::mr>
 struct ASliver {
-    const T* row[Blocking<T>::mr];
+    const T* row[MR];
     std::size_t k_stride;
-    PARALLAX_INLINE T at(std::size_t r, std::size_t k) const
-    {
-        if constexpr (Strided) return row[0][k * k_stride + r];
-        else return row[r][k];
-    }
+    const Piece* pieces;
+    std::size_t n_pieces;
 };
 
 // C[0 : rows, 0 : cols] (row stride ldc) = alpha * sliver(A) * panel(B) + beta * C, NV registers wide.
 // C is read only when beta != 0. A ragged last register takes the same vector arithmetic through a
 // partial load and store, so an element's bits do not depend on where the tile edges fall.
-template <class T, std::size_t NV, bool Strided>
-PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided>& a, const T* PARALLAX_RESTRICT b, T* c,
+template <class T, std::size_t NV, bool Strided, std::size_t MR>
+PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided, MR>& a, const T* PARALLAX_RESTRICT b, T* c,
                                   std::size_t ldc, std::size_t rows, std::size_t cols, T alpha, T beta)
 {
     using V = batch<T>;
-    constexpr std::size_t mr = Blocking<T>::mr, lanes = V::size, width = NV * lanes;
+    constexpr std::size_t mr = MR, lanes = V::size, width = NV * lanes;
 #if defined(__GNUC__) || defined(__clang__)
     for (std::size_t r = 0; r < rows; ++r)
         for (std::size_t v = 0; v < NV; ++v) __builtin_prefetch(c + r * ldc + v * lanes, 1);
@@ -398,19 +469,27 @@ PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided>& a, 
     // Plain constant-bound loops, fully unrolled: GCC and Clang then keep acc in registers (through
     // lambdas they spill it to the stack).
     V acc[mr][NV];
-#pragma GCC unroll 8
+#pragma GCC unroll 16
     for (std::size_t r = 0; r < mr; ++r)
 #pragma GCC unroll 8
         for (std::size_t v = 0; v < NV; ++v) acc[r][v] = V(T(0));
-    for (std::size_t k = 0; k < kc; ++k, b += width) {
-        V bv[NV];
+    // The same k order and FMA chain per element whatever the runs: a gathered A gives the bits of its copy.
+    const std::size_t n_pieces = Strided ? 1 : a.n_pieces;
+    for (std::size_t p = 0; p < n_pieces; ++p) {
+        const T* rp[mr];
+#pragma GCC unroll 16
+        for (std::size_t r = 0; r < mr; ++r) rp[r] = Strided ? a.row[0] + r : a.row[r] + a.pieces[p].offset;
+        const std::size_t len = Strided ? kc : a.pieces[p].len, ks = Strided ? a.k_stride : 1;
+        for (std::size_t k = 0; k < len; ++k, b += width) {
+            V bv[NV];
 #pragma GCC unroll 8
-        for (std::size_t v = 0; v < NV; ++v) bv[v] = V::load_aligned(b + v * lanes);
+            for (std::size_t v = 0; v < NV; ++v) bv[v] = V::load_aligned(b + v * lanes);
+#pragma GCC unroll 16
+            for (std::size_t r = 0; r < mr; ++r) {
+                const V ar(rp[r][k * ks]);
 #pragma GCC unroll 8
-        for (std::size_t r = 0; r < mr; ++r) {
-            const V ar(a.at(r, k));
-#pragma GCC unroll 8
-            for (std::size_t v = 0; v < NV; ++v) acc[r][v] = fma<T>(ar, bv[v], acc[r][v]);
+                for (std::size_t v = 0; v < NV; ++v) acc[r][v] = fma<T>(ar, bv[v], acc[r][v]);
+            }
         }
     }
     const V va(alpha), vb(beta);
@@ -420,7 +499,7 @@ PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided>& a, 
         return beta == T(1) ? x + old : fma<T>(vb, old, x);
     };
     const std::size_t full = cols / lanes, tail = cols % lanes;
-#pragma GCC unroll 8
+#pragma GCC unroll 16
     for (std::size_t r = 0; r < mr; ++r) {
         if (r >= rows) break;
         T* cr = c + r * ldc;
@@ -446,13 +525,31 @@ PARALLAX_INLINE void micro_kernel_edge(std::size_t kc, const ASliver<T, Strided>
     });
 }
 
-// The stripe C[m0 : m1, n0 : n1] on the calling thread.
+// The runs of gathered rows that make up columns [k0, k0 + kc) of A, as offsets from a row's start.
 template <class T>
-void gemm_stripe(Trans ta, Trans tb, std::size_t m0, std::size_t m1, std::size_t n0, std::size_t n1, std::size_t K, T alpha,
-                 const T* A, std::size_t lda, const T* B, std::size_t ldb, T beta, T* C, std::size_t ldc)
+std::size_t gathered_pieces(const GatheredRows<T>& a, std::size_t k0, std::size_t kc, Piece* out)
+{
+    std::size_t n = 0;
+    for (std::size_t k = k0; k < k0 + kc; ++n) {
+        const std::size_t seg = k / a.seg_len, at = k - seg * a.seg_len, len = std::min(a.seg_len - at, k0 + kc - k);
+        out[n] = {seg * a.seg_stride + at, len};
+        k += len;
+    }
+    return n;
+}
+
+// The stripe C[m0 : m1, n0 : n1] on the calling thread; A and B are Dense<T> or GatheredRows<T>.
+template <class T, class ASrc, class BSrc>
+void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, std::size_t n0, std::size_t n1, std::size_t K,
+                 T alpha, T beta, T* C, std::size_t ldc)
 {
     using Bl = Blocking<T>;
     constexpr std::size_t mr = Bl::mr, nr = Bl::nr;
+    constexpr bool gathered_a = is_gathered<ASrc>;
+    const bool trans_a = [&] {
+        if constexpr (gathered_a) return false;
+        else return A.trans == Trans::yes;
+    }();
     // Equal K blocks (300 -> 150 + 150, not 256 + 44). They depend on K alone: same sums on any split.
     const std::size_t k_blocks = (K + Bl::kc - 1) / Bl::kc, kc_max = (K + k_blocks - 1) / k_blocks;
     const std::size_t nb_max = std::min((n1 - n0 + nr - 1) / nr * nr, std::max(nr, Bl::b_block_bytes / sizeof(T) / kc_max / nr * nr));
@@ -460,14 +557,46 @@ void gemm_stripe(Trans ta, Trans tb, std::size_t m0, std::size_t m1, std::size_t
     // shape: which thread runs which stripe is decided at run time, so growing to the current
     // shape would allocate whenever a thread first meets a larger one (no steady state).
     T* pb = scratch_b<T>().reserve(std::max(nb_max * kc_max, nr * Bl::kc + Bl::b_block_bytes / sizeof(T)));
-    T* pa = ta == Trans::yes ? scratch_a<T>().reserve(mr * Bl::kc) : nullptr;
+    T* pa = trans_a ? scratch_a<T>().reserve(mr * Bl::kc) : nullptr;
+    Piece pieces[max_pieces];
     for (std::size_t k0 = 0; k0 < K; k0 += kc_max) {
         const std::size_t kc = std::min(kc_max, K - k0);
         const T b_eff = k0 == 0 ? beta : T(1);  // later K blocks add to what the first one wrote
+        std::size_t n_pieces = 1;
+        pieces[0] = {0, kc};
+        if constexpr (gathered_a) n_pieces = gathered_pieces(A, k0, kc, pieces);
+        // MR row pointers of op(A) from row i at column k0; rows past m1 read row i again (valid
+        // memory, results never stored).
+        auto rows_at = [&](auto& s, std::size_t i) {
+            constexpr std::size_t n = std::extent_v<decltype(s.row)>;
+            for (std::size_t r = 0; r < n; ++r) {
+                const std::size_t row = i + r < m1 ? i + r : i;
+                if constexpr (gathered_a) s.row[r] = A.base + A.row_offset[row];
+                else s.row[r] = A.data + row * A.ld + k0;
+            }
+            s.pieces = pieces;
+            s.n_pieces = n_pieces;
+        };
         for (std::size_t j0 = n0; j0 < n1; j0 += nb_max) {
             const std::size_t nb = std::min(nb_max, n1 - j0);
-            pack_b(tb, B, ldb, j0, nb, k0, kc, pb);
-            for (std::size_t i = m0; i < m1; i += mr) {
+            if constexpr (is_gathered<BSrc>) pack_b(B, j0, nb, k0, kc, pb);
+            else pack_b(B.trans, B.data, B.ld, j0, nb, k0, kc, pb);
+            std::size_t i = m0;
+            if (nb <= Bl::lanes)
+                for (constexpr std::size_t mrn = Bl::mr_narrow; i + mrn <= m1; i += mrn) {
+                    T* c = C + i * ldc + j0;
+                    if (!trans_a) {
+                        ASliver<T, false, mrn> s{};
+                        rows_at(s, i);
+                        micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
+                    } else if constexpr (!gathered_a) {
+                        ASliver<T, true, mrn> s{};
+                        s.row[0] = A.data + k0 * A.ld + i;
+                        s.k_stride = A.ld;
+                        micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
+                    }
+                }
+            for (; i < m1; i += mr) {
                 const std::size_t rows = std::min(mr, m1 - i);
                 auto sweep = [&](const auto& sliver) {
                     const T* bp = pb;
@@ -479,22 +608,20 @@ void gemm_stripe(Trans ta, Trans tb, std::size_t m0, std::size_t m1, std::size_t
                         bp += kc * nr;
                     }
                 };
-                if (ta == Trans::no) {
+                if (!trans_a) {
                     ASliver<T, false> s{};
-                    // Rows past the edge read row 0 again: valid memory, results never stored.
-                    for (std::size_t r = 0; r < mr; ++r) s.row[r] = A + (r < rows ? i + r : i) * lda + k0;
+                    rows_at(s, i);
                     sweep(s);
-                } else if (rows == mr && nb <= 2 * nr) {
-                    // Read in place: a packed copy would serve only one or two panels.
+                } else if constexpr (!gathered_a) {
                     ASliver<T, true> s{};
-                    s.row[0] = A + k0 * lda + i;
-                    s.k_stride = lda;
-                    sweep(s);
-                } else {
-                    pack_a_transposed(A, lda, i, rows, k0, kc, pa);
-                    ASliver<T, true> s{};
-                    s.row[0] = pa;
-                    s.k_stride = mr;
+                    s.k_stride = A.ld;
+                    if (rows == mr && nb <= 2 * nr) {
+                        s.row[0] = A.data + k0 * A.ld + i;  // read in place: a packed copy would serve only one or two panels
+                    } else {
+                        pack_a_transposed(A.data, A.ld, i, rows, k0, kc, pa);
+                        s.row[0] = pa;
+                        s.k_stride = mr;
+                    }
                     sweep(s);
                 }
             }
@@ -502,13 +629,13 @@ void gemm_stripe(Trans ta, Trans tb, std::size_t m0, std::size_t m1, std::size_t
     }
 }
 
-template <class T>
-void gemm(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* A, std::size_t lda,
-          const T* B, std::size_t ldb, T beta, T* C, std::size_t ldc, ThreadPool* pool)
+template <class T, class ASrc, class BSrc>
+void gemm(const ASrc& A, const BSrc& B, std::size_t M, std::size_t N, std::size_t K, T alpha, T beta, T* C, std::size_t ldc,
+          ThreadPool* pool)
 {
     using Bl = Blocking<T>;
     auto stripe = [&](std::size_t m0, std::size_t m1, std::size_t n0, std::size_t n1) {
-        gemm_stripe(ta, tb, m0, m1, n0, n1, K, alpha, A, lda, B, ldb, beta, C, ldc);
+        gemm_stripe(A, B, m0, m1, n0, n1, K, alpha, beta, C, ldc);
     };
     const std::size_t threads = pool ? pool->size() : 1;
     if (threads == 1 || double(M) * double(N) * double(K) < gemm_parallel_macs) return stripe(0, M, 0, N);
@@ -549,11 +676,60 @@ void gemm(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alp
     }
 #if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
     if constexpr (detail::gemm_fast::available<T>) {
-        detail::gemm_fast::gemm(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc, pool);
+        detail::gemm_fast::gemm(detail::gemm_fast::Dense<T>{ta, A, lda}, detail::gemm_fast::Dense<T>{tb, B, ldb}, M, N, K,
+                                alpha, beta, C, ldc, pool);
         return;
     }
 #endif
     detail::gemm_eigen(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc, pool);
+}
+
+namespace detail {
+
+// The gathered products: the fast path reads the rows in place; elsewhere they are copied out first.
+template <class T, class Fast, class Copied>
+void gemm_gathered(std::size_t rows, std::size_t cols, const GatheredRows<T>& g, Fast&& fast, Copied&& copied)
+{
+    PARALLAX_ASSERT(g.seg_len > 0, "parallax::gemm: gathered rows need seg_len > 0");
+#if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+    if constexpr (gemm_fast::available<T>) {
+        if ((cols + g.seg_len - 1) / g.seg_len <= gemm_fast::max_pieces) return fast();
+    }
+#else
+    (void)fast;
+#endif
+    std::vector<T> dense(rows * cols);
+    g.copy_to(rows, cols, dense.data());
+    copied(dense.data());
+}
+
+}  // namespace detail
+
+// C = alpha * A * op(B) + beta * C with A (M, K) gathered: a convolution without im2col. The
+// fast path gives the bits of gemm on the copied-out A, for any thread count.
+template <class T>
+void gemm(const GatheredRows<T>& A, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* B, std::size_t ldb,
+          T beta, T* C, std::size_t ldc, ThreadPool* pool = nullptr)
+{
+    if (M == 0 || N == 0 || K == 0 || alpha == T(0)) return gemm(Trans::no, tb, M, N, K, alpha, B, 0, B, ldb, beta, C, ldc, pool);
+    detail::gemm_gathered(M, K, A, [&] {
+#if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+        detail::gemm_fast::gemm(A, detail::gemm_fast::Dense<T>{tb, B, ldb}, M, N, K, alpha, beta, C, ldc, pool);
+#endif
+    }, [&](const T* a) { gemm(Trans::no, tb, M, N, K, alpha, a, K, B, ldb, beta, C, ldc, pool); });
+}
+
+// C = alpha * op(A) * B + beta * C with B (K, N) gathered (a convolution's weight gradient).
+template <class T>
+void gemm(Trans ta, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* A, std::size_t lda, const GatheredRows<T>& B,
+          T beta, T* C, std::size_t ldc, ThreadPool* pool = nullptr)
+{
+    if (M == 0 || N == 0 || K == 0 || alpha == T(0)) return gemm(ta, Trans::no, M, N, K, alpha, A, lda, A, 0, beta, C, ldc, pool);
+    detail::gemm_gathered(K, N, B, [&] {
+#if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
+        detail::gemm_fast::gemm(detail::gemm_fast::Dense<T>{ta, A, lda}, B, M, N, K, alpha, beta, C, ldc, pool);
+#endif
+    }, [&](const T* b) { gemm(ta, Trans::no, M, N, K, alpha, A, lda, b, N, beta, C, ldc, pool); });
 }
 
 }  // namespace parallax

@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <type_traits>
 
 namespace parallax::kernels {
@@ -82,6 +83,18 @@ template <class T>
 void relu_forward(const T* x, T* y, std::size_t n)
 {
     for (std::size_t i = 0; i < n; ++i) y[i] = x[i] < T(0) ? T(0) : x[i];  // NaN passes, as torch.relu
+}
+
+// One step of a running argmax (max pooling): where x[i] beats best[i], or is NaN (torch's rule:
+// `val > max || isnan(val)`, so a NaN wins and stays), best[i] = x[i] and arg[i] = index + i.
+template <class T>
+void argmax_step(const T* x, std::uint32_t index, T* best, std::uint32_t* arg, std::size_t n)
+{
+    for (std::size_t i = 0; i < n; ++i) {
+        const bool take = x[i] > best[i] || x[i] != x[i];
+        best[i] = take ? x[i] : best[i];
+        arg[i] = take ? index + std::uint32_t(i) : arg[i];
+    }
 }
 // The gradient at 0 is 0 and NaN passes the gradient, as PyTorch's threshold_backward.
 template <class T>
@@ -247,6 +260,28 @@ T sum(const T* x, std::size_t n)
     T s = xsimd::hadd(acc);
     for (std::size_t i = nv; i < n; ++i) s += x[i];
     return s;
+}
+
+// Float only: the index lanes are 32-bit, as many as the float lanes (carried as float bits
+// through the select, since xsimd 8.1 has no mask cast between the two).
+PARALLAX_INLINE void argmax_step(const float* x, std::uint32_t index, float* best, std::uint32_t* arg, std::size_t n)
+{
+    using B = batch<float>;
+    using U = xsimd::batch<std::uint32_t, xsimd::default_arch>;
+    constexpr std::size_t w = B::size;
+    alignas(64) std::uint32_t lane[w];
+    for (std::size_t i = 0; i < w; ++i) lane[i] = std::uint32_t(i);
+    const U iota = U::load_aligned(lane);
+    std::size_t i = 0;
+    for (; i + w <= n; i += w) {
+        const B v = B::load_unaligned(x + i), b = B::load_unaligned(best + i);
+        const auto take = (v > b) | xsimd::isnan(v);
+        const B a = xsimd::bitwise_cast<B>(U::load_unaligned(arg + i));
+        const B at = xsimd::bitwise_cast<B>(U(index + std::uint32_t(i)) + iota);
+        xsimd::select(take, v, b).store_unaligned(best + i);
+        xsimd::bitwise_cast<U>(xsimd::select(take, at, a)).store_unaligned(arg + i);
+    }
+    reference::argmax_step(x + i, index + std::uint32_t(i), best + i, arg + i, n - i);
 }
 
 template <class T>
@@ -556,6 +591,13 @@ void mul_add(const T* x, const T* s, const T* t, T* y, std::size_t n)
 {
     if constexpr (detail::has_simd<T>) detail::fast::mul_add(x, s, t, y, n);
     else reference::mul_add(x, s, t, y, n);
+}
+
+template <class T>
+void argmax_step(const T* x, std::uint32_t index, T* best, std::uint32_t* arg, std::size_t n)
+{
+    if constexpr (detail::has_simd<T> && std::is_same_v<T, float>) detail::fast::argmax_step(x, index, best, arg, n);
+    else reference::argmax_step(x, index, best, arg, n);
 }
 
 template <class T>

@@ -1,9 +1,11 @@
 // parallax/layers/conv2d.hpp: 2-D convolution with zero padding on channels-last images (torch.nn.Conv2d).
 //
 // Input Shape<H, W, C>, output Shape<Ho, Wo, OutChannels> with Ho = (H + 2P - K) / S + 1. The kernel is
-// stored OHWI (Out, K, K, C), so one output pixel is a dot product over K*K*C contiguous values: the
-// layer copies those rows out (im2col) a block at a time and runs one GEMM per block with N = Out and
-// K = K*K*C, the shape GEMMs like. 1x1 stride-1 convs are a GEMM on the input itself.
+// stored OHWI (Out, K, K, C), so one output pixel is a dot product over K rows of K*C contiguous
+// values of the zero-padded input: the GEMM (N = Out, K = K*K*C) reads those runs in place (im2col
+// without the copy; core/gemm.hpp's GatheredRows), a block of rows at a time. The weight gradient
+// reads them the same way, and a stride-1 conv's input gradient is itself a stride-1 conv of dy.
+// 1x1 stride-1 convs are a GEMM on the input itself.
 //   using Conv = parallax::Conv2d<56, 3, 1, 1>;                  // 3x3, stride 1, padding 1
 //   Conv::bind<parallax::Shape<64, 64, 3>> conv;                 // (64, 64, 3) -> (64, 64, 56)
 #pragma once
@@ -37,32 +39,64 @@ struct Conv2dGeometry {
     }
 };
 
-// Rows [p0, p1) of the im2col matrix (one row per output pixel b*Ho*Wo + oh*Wo + ow, laid out
-// (kh, kw, c) like the kernel), written to col starting at row p0 - first.
+// Scratch of one layer; each vector grows to its largest size, then is reused.
 template <class T>
-void conv2d_im2col(const Conv2dGeometry& g, const T* x, std::size_t first, std::size_t p0, std::size_t p1, T* col)
+struct Conv2dScratch {
+    std::vector<T> pad;                 // zero-padded input rows of one block
+    std::vector<std::size_t> rows;      // per output pixel of the block: where its receptive field starts in `pad`
+    std::vector<T> aux;                 // the flipped kernel (stride-1 dx), or d loss / d col (strided dx)
+    std::vector<double> db;             // (Out) bias-gradient accumulator
+};
+
+// Output image rows per block: about `budget` padded input values per thread, at least one row.
+constexpr std::size_t conv2d_block_rows(const Conv2dGeometry& g, std::size_t total_rows, std::size_t threads)
 {
-    const std::size_t width = g.col_width(), kc = g.k * g.c, plane = g.ho * g.wo;
-    for (std::size_t p = p0; p < p1; ++p) {
-        const std::size_t b = p / plane, oh = (p % plane) / g.wo, ow = p % g.wo;
+    constexpr std::size_t budget = std::size_t{1} << 19;  // 2 MiB of floats: the block stays in L2/L3 while the GEMM reads it
+    const std::size_t per_row = g.stride * (g.w + 2 * g.pad) * g.c;
+    return std::clamp<std::size_t>(budget * threads / per_row, 1, total_rows);
+}
+
+// The im2col matrix of output rows [r0, r1) (row r = b*Ho + oh), without the copy: the input rows
+// those outputs read are copied once, zero-padded, image by image (rows oh0*S - P ... (oh1-1)*S - P + K - 1
+// of each), and the receptive field of output pixel (oh, ow) is then K runs of K*C values, one per
+// kernel row, Wp*C apart. That matrix's rows are laid out (kh, kw, c) like the OHWI kernel.
+template <class T>
+GatheredRows<T> conv2d_gather(const Conv2dGeometry& g, const T* x, std::size_t r0, std::size_t r1, Conv2dScratch<T>& s,
+                              ThreadPool* pool)
+{
+    const std::size_t line = (g.w + 2 * g.pad) * g.c, b0 = r0 / g.ho, b1 = (r1 - 1) / g.ho + 1;
+    auto span = [&](std::size_t b, std::size_t& oh0, std::size_t& oh1) {  // output rows of image b in the block
+        oh0 = std::max(r0, b * g.ho) - b * g.ho;
+        oh1 = std::min(r1, (b + 1) * g.ho) - b * g.ho;
+        return (oh1 - oh0 - 1) * g.stride + g.k;  // padded input lines they read
+    };
+    std::size_t lines = 0, oh0, oh1;
+    for (std::size_t b = b0; b < b1; ++b) lines += span(b, oh0, oh1);
+    s.pad.resize(std::max(s.pad.size(), lines * line));
+    s.rows.resize(std::max(s.rows.size(), (r1 - r0) * g.wo));
+    for (std::size_t b = b0, first = 0; b < b1; ++b) {
+        const std::size_t n = span(b, oh0, oh1);
         const T* xs = x + b * g.h * g.w * g.c;
-        T* dst = col + (p - first) * width;
-        std::size_t lo, hi;
-        g.kw_range(ow, lo, hi);
-        const auto w0 = std::ptrdiff_t(ow * g.stride) - std::ptrdiff_t(g.pad);
-        for (std::size_t kh = 0; kh < g.k; ++kh, dst += kc) {
-            const auto ih = std::ptrdiff_t(oh * g.stride + kh) - std::ptrdiff_t(g.pad);
-            if (ih < 0 || ih >= std::ptrdiff_t(g.h) || lo == hi) {
-                std::fill_n(dst, kc, T(0));
-                continue;
+        T* base = s.pad.data() + first * line;
+        parallel_for(pool, n, [&](std::size_t l0, std::size_t l1) {
+            for (std::size_t l = l0; l < l1; ++l) {
+                T* d = base + l * line;
+                const auto ih = std::ptrdiff_t(oh0 * g.stride + l) - std::ptrdiff_t(g.pad);
+                if (ih < 0 || ih >= std::ptrdiff_t(g.h)) {
+                    std::fill_n(d, line, T(0));
+                    continue;
+                }
+                std::fill_n(d, g.pad * g.c, T(0));
+                std::copy_n(xs + std::size_t(ih) * g.w * g.c, g.w * g.c, d + g.pad * g.c);
+                std::fill_n(d + (g.pad + g.w) * g.c, g.pad * g.c, T(0));
             }
-            // (kw, c) for kw in [lo, hi) is one contiguous run of the input row: a copy, not a gather.
-            std::fill_n(dst, lo * g.c, T(0));
-            std::copy_n(xs + (std::size_t(ih) * g.w + std::size_t(w0 + std::ptrdiff_t(lo))) * g.c, (hi - lo) * g.c,
-                        dst + lo * g.c);
-            std::fill_n(dst + hi * g.c, (g.k - hi) * g.c, T(0));
-        }
+        });
+        std::size_t* off = s.rows.data() + (b * g.ho + oh0 - r0) * g.wo;
+        for (std::size_t oh = oh0; oh < oh1; ++oh)
+            for (std::size_t ow = 0; ow < g.wo; ++ow) *off++ = (first + (oh - oh0) * g.stride) * line + ow * g.stride * g.c;
+        first += n;
     }
+    return {s.pad.data(), s.rows.data(), g.k * g.c, line};
 }
 
 // dx += col2im(dcol) for the output image rows [r0, r1) (row r = b*Ho + oh) that dcol holds. It is
@@ -106,50 +140,38 @@ void conv2d_col2im_add(const Conv2dGeometry& g, const T* dcol, std::size_t r0, s
     });
 }
 
-// Output image rows per im2col block: about `budget` elements of scratch per thread, at least one row.
-constexpr std::size_t conv2d_block_rows(const Conv2dGeometry& g, std::size_t total_rows, std::size_t threads)
-{
-    constexpr std::size_t budget = std::size_t{1} << 19;  // 2 MiB of floats: the block stays in L2/L3 between im2col and GEMM
-    const std::size_t per_row = g.wo * g.col_width();
-    return std::clamp<std::size_t>(budget * threads / per_row, 1, total_rows);
-}
-
 // y = conv(x, w) + bias (bias may be null) over `batch` images.
 template <class T>
 void conv2d_forward(const Conv2dGeometry& g, std::size_t batch, const T* x, const T* w, const T* bias, T* y,
-                    std::vector<T>& col, ThreadPool* pool)
+                    Conv2dScratch<T>& s, ThreadPool* pool)
 {
     const std::size_t width = g.col_width(), rows = batch * g.ho;
     if (rows == 0) return;
-    const bool direct = g.k == 1 && g.stride == 1 && g.pad == 0;
+    const bool direct = g.k == 1 && g.stride == 1 && g.pad == 0;  // the input rows are the im2col rows
     const std::size_t block = direct ? rows : conv2d_block_rows(g, rows, pool ? pool->size() : 1);
-    if (!direct) col.resize(std::max(col.size(), block * g.wo * width));
     for (std::size_t r0 = 0; r0 < rows; r0 += block) {
         const std::size_t r1 = std::min(rows, r0 + block), p0 = r0 * g.wo, m = (r1 - r0) * g.wo;
-        const T* a = x + p0 * width;  // direct: the input rows are the im2col rows
-        if (!direct) {
-            parallel_for(pool, m, [&](std::size_t s, std::size_t e) { conv2d_im2col(g, x, p0, p0 + s, p0 + e, col.data()); });
-            a = col.data();
-        }
         T* yb = y + p0 * g.out;
         if (bias)
             for (std::size_t p = 0; p < m; ++p) std::copy_n(bias, g.out, yb + p * g.out);
-        gemm(Trans::no, Trans::yes, m, g.out, width, T(1), a, width, w, width, bias ? T(1) : T(0), yb, g.out, pool);
+        const T beta = bias ? T(1) : T(0);
+        if (direct) gemm(Trans::no, Trans::yes, m, g.out, width, T(1), x + p0 * width, width, w, width, beta, yb, g.out, pool);
+        else gemm(conv2d_gather(g, x, r0, r1, s, pool), Trans::yes, m, g.out, width, T(1), w, width, beta, yb, g.out, pool);
     }
 }
 
 // dx = d loss / dx; dw += d loss / dw; dbias += d loss / dbias (dbias may be null).
 template <class T>
 void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, const T* w, const T* dy, T* dx, T* dw,
-                     T* dbias, std::vector<T>& col, std::vector<double>& acc, ThreadPool* pool)
+                     T* dbias, Conv2dScratch<T>& s, ThreadPool* pool)
 {
     const std::size_t width = g.col_width(), rows = batch * g.ho, pixels = rows * g.wo;
     if (dbias) {
         // Summed in double: a float running sum over batch*Ho*Wo pixels would lose the small terms.
-        acc.assign(g.out, 0.0);
+        s.db.assign(g.out, 0.0);
         for (std::size_t p = 0; p < pixels; ++p)
-            for (std::size_t o = 0; o < g.out; ++o) acc[o] += double(dy[p * g.out + o]);
-        for (std::size_t o = 0; o < g.out; ++o) dbias[o] += T(acc[o]);
+            for (std::size_t o = 0; o < g.out; ++o) s.db[o] += double(dy[p * g.out + o]);
+        for (std::size_t o = 0; o < g.out; ++o) dbias[o] += T(s.db[o]);
     }
     if (pixels == 0) return;
     if (g.k == 1 && g.stride == 1 && g.pad == 0) {
@@ -157,17 +179,36 @@ void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, con
         gemm(Trans::no, Trans::no, pixels, width, g.out, T(1), dy, g.out, w, width, T(0), dx, width, pool);
         return;
     }
-    std::fill_n(dx, batch * g.h * g.w * g.c, T(0));
-    const std::size_t block = conv2d_block_rows(g, rows, pool ? pool->size() : 1);
-    col.resize(std::max(col.size(), block * g.wo * width));
+    const std::size_t threads = pool ? pool->size() : 1, block = conv2d_block_rows(g, rows, threads);
     for (std::size_t r0 = 0; r0 < rows; r0 += block) {
-        const std::size_t r1 = std::min(rows, r0 + block), p0 = r0 * g.wo, m = (r1 - r0) * g.wo;
-        const T* dyb = dy + p0 * g.out;
-        parallel_for(pool, m, [&](std::size_t s, std::size_t e) { conv2d_im2col(g, x, p0, p0 + s, p0 + e, col.data()); });
-        gemm(Trans::yes, Trans::no, g.out, width, m, T(1), dyb, g.out, col.data(), width, T(1), dw, width, pool);
-        // The block's im2col rows are spent: the same scratch takes d loss / d col.
-        gemm(Trans::no, Trans::no, m, width, g.out, T(1), dyb, g.out, w, width, T(0), col.data(), width, pool);
-        conv2d_col2im_add(g, col.data(), r0, r1, dx, pool);
+        const std::size_t r1 = std::min(rows, r0 + block), m = (r1 - r0) * g.wo;
+        gemm(Trans::yes, g.out, width, m, T(1), dy + r0 * g.wo * g.out, g.out, conv2d_gather(g, x, r0, r1, s, pool), T(1), dw,
+             width, pool);
+    }
+    if (g.stride == 1 && g.pad < g.k) {
+        // A stride-1 conv's dx is the stride-1 conv of dy, padded K-1-P, with the kernel turned 180
+        // degrees and its in/out channels swapped. As the GEMM's (K*K*Out, C) operand, its row
+        // (kh, kw, o) is w[o, K-1-kh, K-1-kw, :], a contiguous run of w: whole-row copies.
+        const Conv2dGeometry t{g.ho, g.wo, g.out, g.h, g.w, g.c, g.k, 1, g.k - 1 - g.pad};
+        const std::size_t kk = g.k * g.k;
+        s.aux.resize(std::max(s.aux.size(), kk * g.out * g.c));
+        for (std::size_t q = 0; q < kk; ++q)
+            for (std::size_t o = 0; o < g.out; ++o) std::copy_n(w + (o * kk + kk - 1 - q) * g.c, g.c, s.aux.data() + (q * g.out + o) * g.c);
+        const std::size_t t_rows = batch * g.h, t_block = conv2d_block_rows(t, t_rows, threads);
+        for (std::size_t r0 = 0; r0 < t_rows; r0 += t_block) {
+            const std::size_t r1 = std::min(t_rows, r0 + t_block), m = (r1 - r0) * g.w;
+            gemm(conv2d_gather(t, dy, r0, r1, s, pool), Trans::no, m, g.c, t.col_width(), T(1), s.aux.data(), g.c, T(0),
+                 dx + r0 * g.w * g.c, g.c, pool);
+        }
+        return;
+    }
+    // Strided: d loss / d col a block at a time, scattered back (col2im).
+    std::fill_n(dx, batch * g.h * g.w * g.c, T(0));
+    s.aux.resize(std::max(s.aux.size(), block * g.wo * width));
+    for (std::size_t r0 = 0; r0 < rows; r0 += block) {
+        const std::size_t r1 = std::min(rows, r0 + block), m = (r1 - r0) * g.wo;
+        gemm(Trans::no, Trans::no, m, width, g.out, T(1), dy + r0 * g.wo * g.out, g.out, w, width, T(0), s.aux.data(), width, pool);
+        conv2d_col2im_add(g, s.aux.data(), r0, r1, dx, pool);
     }
 }
 
@@ -209,10 +250,7 @@ struct Conv2dLayer {
 
     Param<Shape<OutChannels, Kernel, Kernel, in_channels>, T> weight;  // (Out, K, K, In): OHWI
     Param<Shape<OutChannels>, T> bias;                                 // (Out); unused and not visited without bias
-    struct Cache {
-        std::vector<T> col;         // (block pixels, K*K*In) im2col scratch; grows once, then reused
-        std::vector<double> db;     // (Out) bias-gradient accumulator
-    };
+    using Cache = detail::Conv2dScratch<T>;
 
     static constexpr detail::Conv2dGeometry geometry{height, width, in_channels, out_height, out_width,
                                                      OutChannels,  Kernel, Stride,      Padding};
@@ -229,7 +267,7 @@ struct Conv2dLayer {
     {
         y.resize(x.batch());
         detail::conv2d_forward(geometry, x.batch(), x.data(), weight.data(), HasBias ? bias.data() : nullptr, y.data(),
-                               cache.col, ctx.pool);
+                               cache, ctx.pool);
     }
 
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
@@ -238,7 +276,7 @@ struct Conv2dLayer {
         PARALLAX_ASSERT(dy.batch() == x.batch(), "parallax::Conv2d: dy must hold as many samples as x");
         dx.resize(x.batch());
         detail::conv2d_backward(geometry, x.batch(), x.data(), weight.data(), dy.data(), dx.data(), weight.grad.data(),
-                                HasBias ? bias.grad.data() : nullptr, cache.col, cache.db, ctx.pool);
+                                HasBias ? bias.grad.data() : nullptr, cache, ctx.pool);
     }
 
     template <class F>

@@ -7,8 +7,10 @@
 //   Pool::bind<parallax::Shape<64, 64, 56>> pool;               // (64, 64, 56) -> (32, 32, 56)
 #pragma once
 
+#include "parallax/core/kernels.hpp"
 #include "parallax/layers/concepts.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -36,20 +38,11 @@ void max_pool2d_forward_rows(const MaxPool2dGeometry& g, const T* x, T* y, std::
             for (std::size_t kh = 0; kh < g.k; ++kh)
                 for (std::size_t kw = 0; kw < g.k; ++kw) {
                     const std::size_t off = ((oh * g.stride + kh) * g.w + ow * g.stride + kw) * g.c;
-                    const T* xe = xs + off;
                     if (kh == 0 && kw == 0) {
-                        for (std::size_t c = 0; c < g.c; ++c) {
-                            yo[c] = xe[c];
-                            ao[c] = std::uint32_t(off + c);
-                        }
-                        continue;
-                    }
-                    // Selects, not branches, so the channel loop vectorises (v != v: NaN wins, as torch).
-                    for (std::size_t c = 0; c < g.c; ++c) {
-                        const T v = xe[c];
-                        const bool take = v > yo[c] || v != v;
-                        yo[c] = take ? v : yo[c];
-                        ao[c] = take ? std::uint32_t(off + c) : ao[c];
+                        std::copy_n(xs + off, g.c, yo);
+                        for (std::size_t c = 0; c < g.c; ++c) ao[c] = std::uint32_t(off + c);
+                    } else {
+                        kernels::argmax_step(xs + off, std::uint32_t(off), yo, ao, g.c);
                     }
                 }
         }
