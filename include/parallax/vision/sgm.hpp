@@ -203,7 +203,7 @@ private:
     }
 
     // BT costs summed over block_size^2 (borders replicate the per-pixel costs of the edge pixels) into
-    // cost_, capped so that a path's L (cost + P2 at most above its minimum) stays in uint16.
+    // cost_, capped so that a path step never saturates: L <= cost + P2, and the step adds P1 to it.
     static constexpr std::uint16_t bt_cap = 0xFFFF - 2 * 16384;
     template <bool Simd>
     void bt_cost(ImageView<const std::uint8_t> left, ImageView<const std::uint8_t> right, ThreadPool* pool)
