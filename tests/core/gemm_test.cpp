@@ -172,7 +172,7 @@ TEST_CASE_TEMPLATE("gemm: gathered rows give the bits of the same product on the
         std::size_t rows, seg_len, segments, other;  // gathered (rows, seg_len * segments); the other side's free size
     };
     // Runs shorter and longer than a register and than a K block, ragged rows at the micro-tile edges,
-    // one-register-wide C (the 12-row tiles), and products that fan out to the pool.
+    // one-register-wide C (the 10-row tiles), and products that fan out to the pool.
     const Case cases[] = {{7, 3, 3, 16}, {25, 9, 3, 16}, {100, 48, 3, 16}, {37, 5, 2, 8},   {61, 130, 3, 40},
                           {300, 400, 2, 33}, {1, 7, 4, 3}, {500, 48, 3, 16}, {13, 1, 9, 70}, {240, 96, 3, 64},
                           {20, 1, 70, 10}};  // the last: more runs than the micro-kernel takes (the copied path)

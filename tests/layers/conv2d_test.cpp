@@ -2,6 +2,7 @@
 
 #include "parallax/autodiff/grad_check.hpp"
 #include "parallax/io/serialize.hpp"
+#include "backward_parameters_check.hpp"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -204,6 +205,22 @@ TEST_CASE("Conv2d: gradients match finite differences")
     check_gradients<Stride2>(12, 2);
     check_gradients<Patch>(13, 1);
     check_gradients<Point>(14, 2);
+}
+
+TEST_CASE("Conv2d: backward_parameters accumulates backward's parameter gradients, bit for bit")
+{
+    auto run = [](auto layer, std::uint64_t seed) {
+        using L = decltype(layer);
+        Rng rng(seed);
+        layer.init(rng);
+        Tensor<typename L::in_shape, double> x(2);
+        fill_normal(x, rng, 0.0, 1.0);
+        check_backward_parameters(layer, x, Context{});
+    };
+    run(Pad1{}, 21);
+    run(Stride2{}, 22);
+    run(Patch{}, 23);
+    run(Point{}, 24);
 }
 
 TEST_CASE("Conv2d: save/load round trip")

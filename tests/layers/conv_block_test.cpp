@@ -1,6 +1,7 @@
 #include "parallax/layers/conv_block.hpp"
 
 #include "parallax/autodiff/grad_check.hpp"
+#include "backward_parameters_check.hpp"
 #include "naive_cnn.hpp"
 #include "round_trip.hpp"
 
@@ -82,6 +83,16 @@ TEST_CASE("ConvBlock: gradients match finite differences (eval and train)")
         INFO(rep.worst);
         CHECK(rep.max_error < 1e-6);
     }
+}
+
+TEST_CASE("ConvBlock: backward_parameters accumulates backward's parameter gradients, bit for bit")
+{
+    Rng rng(4);
+    Block b;
+    randomise(b, rng);
+    Tensor<Shape<5, 6, 3>, double> x(2);
+    fill_normal(x, rng, 0.0, 1.0);
+    for (const bool train : {false, true}) check_backward_parameters(b, x, Context{train ? Mode::train : Mode::eval, nullptr, Rng(0)});
 }
 
 TEST_CASE("ConvBlock: save/load round trip keeps parameters and running statistics")

@@ -170,9 +170,10 @@ struct Blocking {
     static constexpr std::size_t mr = 6;
     static constexpr std::size_t nv = wide_file ? 4 : 2;
     // When C is one register wide (16 output channels on AVX-512) a 6-row tile keeps only six
-    // sums in flight, fewer than the FMA units' latency x throughput (8 on Zen 4/5, Skylake-X):
-    // twice the rows, 12 accumulators, fit every register file here (12 + 1 + 1 of 16).
-    static constexpr std::size_t mr_narrow = 12;
+    // sums in flight, fewer than the FMA units' latency x throughput (8 on Zen 4/5, Skylake-X).
+    // Ten rows: enough sums, and their ten row pointers still fit the general registers (with
+    // twelve GCC spills them: 12-row tiles measured 10-20 % slower than 10-row ones on Zen).
+    static constexpr std::size_t mr_narrow = 10;
     static constexpr std::size_t nr = nv * lanes;
     // K block: an MR x KC sliver of A (9 KiB) stays in L1 while the kernel sweeps the B block; 384
     // floats keep the Swin widths (96, 192, 384) in one block, so C is loaded and stored once.

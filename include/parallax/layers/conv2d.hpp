@@ -160,7 +160,7 @@ void conv2d_forward(const Conv2dGeometry& g, std::size_t batch, const T* x, cons
     }
 }
 
-// dx = d loss / dx; dw += d loss / dw; dbias += d loss / dbias (dbias may be null).
+// dx = d loss / dx; dw += d loss / dw; dbias += d loss / dbias (dx and dbias may be null).
 template <class T>
 void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, const T* w, const T* dy, T* dx, T* dw,
                      T* dbias, Conv2dScratch<T>& s, ThreadPool* pool)
@@ -176,7 +176,7 @@ void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, con
     if (pixels == 0) return;
     if (g.k == 1 && g.stride == 1 && g.pad == 0) {
         gemm(Trans::yes, Trans::no, g.out, width, pixels, T(1), dy, g.out, x, width, T(1), dw, width, pool);
-        gemm(Trans::no, Trans::no, pixels, width, g.out, T(1), dy, g.out, w, width, T(0), dx, width, pool);
+        if (dx) gemm(Trans::no, Trans::no, pixels, width, g.out, T(1), dy, g.out, w, width, T(0), dx, width, pool);
         return;
     }
     const std::size_t threads = pool ? pool->size() : 1, block = conv2d_block_rows(g, rows, threads);
@@ -185,6 +185,7 @@ void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, con
         gemm(Trans::yes, g.out, width, m, T(1), dy + r0 * g.wo * g.out, g.out, conv2d_gather(g, x, r0, r1, s, pool), T(1), dw,
              width, pool);
     }
+    if (!dx) return;
     if (g.stride == 1 && g.pad < g.k) {
         // A stride-1 conv's dx is the stride-1 conv of dy, padded K-1-P, with the kernel turned 180
         // degrees and its in/out channels swapped. As the GEMM's (K*K*Out, C) operand, its row
@@ -277,6 +278,15 @@ struct Conv2dLayer {
         dx.resize(x.batch());
         detail::conv2d_backward(geometry, x.batch(), x.data(), weight.data(), dy.data(), dx.data(), weight.grad.data(),
                                 HasBias ? bias.grad.data() : nullptr, cache, ctx.pool);
+    }
+
+    // backward without dx: for a net's first layer, whose input (the image) needs no gradient.
+    void backward_parameters(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
+                             Cache& cache, Context& ctx)
+    {
+        PARALLAX_ASSERT(dy.batch() == x.batch(), "parallax::Conv2d: dy must hold as many samples as x");
+        detail::conv2d_backward(geometry, x.batch(), x.data(), weight.data(), dy.data(), static_cast<T*>(nullptr),
+                                weight.grad.data(), HasBias ? bias.grad.data() : nullptr, cache, ctx.pool);
     }
 
     template <class F>

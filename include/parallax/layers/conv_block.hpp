@@ -64,14 +64,16 @@ struct ConvBlockLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& c, Context& ctx)
     {
-        PARALLAX_ASSERT(c.c3.batch() == x.batch() && y.batch() == x.batch() && dy.batch() == x.batch(),
-                        "parallax::ConvBlock: backward needs the cache and output of a forward on the same batch");
-        detail::relu_backward_from_output(y, dy, c.d1, ctx.pool);
-        norm4.backward(c.c3, y, c.d1, c.d2, c.norm4, ctx);
-        conv3.backward(c.r2, c.c3, c.d2, c.d1, c.conv3, ctx);
-        detail::relu_backward_from_output(c.r2, c.d1, c.d1, ctx.pool);
-        norm1.backward(c.c0, c.r2, c.d1, c.d2, c.norm1, ctx);
+        backward_to_conv0(x, y, dy, c, ctx);
         conv0.backward(x, c.c0, c.d2, dx, c.conv0, ctx);
+    }
+
+    // backward without dx: for a net's first layer, whose input (the image) needs no gradient.
+    void backward_parameters(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
+                             Cache& c, Context& ctx)
+    {
+        backward_to_conv0(x, y, dy, c, ctx);
+        conv0.backward_parameters(x, c.c0, c.d2, c.conv0, ctx);
     }
 
     template <class F>
@@ -87,6 +89,20 @@ struct ConvBlockLayer {
     {
         norm1.visit_buffers(prefixed("conv.1", f));
         norm4.visit_buffers(prefixed("conv.4", f));
+    }
+
+private:
+    // Everything down to conv0's output gradient, left in c.d2.
+    void backward_to_conv0(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy, Cache& c,
+                           Context& ctx)
+    {
+        PARALLAX_ASSERT(c.c3.batch() == x.batch() && y.batch() == x.batch() && dy.batch() == x.batch(),
+                        "parallax::ConvBlock: backward needs the cache and output of a forward on the same batch");
+        detail::relu_backward_from_output(y, dy, c.d1, ctx.pool);
+        norm4.backward(c.c3, y, c.d1, c.d2, c.norm4, ctx);
+        conv3.backward(c.r2, c.c3, c.d2, c.d1, c.conv3, ctx);
+        detail::relu_backward_from_output(c.r2, c.d1, c.d1, ctx.pool);
+        norm1.backward(c.c0, c.r2, c.d1, c.d2, c.norm1, ctx);
     }
 };
 

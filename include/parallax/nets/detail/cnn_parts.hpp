@@ -77,7 +77,6 @@ struct CnnEncoder {
         Tensor<e2_shape, T> de2;
         Tensor<e3_shape, T> de3;
         Tensor<e4_shape, T> de4;
-        Tensor<InShape, T> dimage;  // computed by Conv1's backward, not used
     };
 
     void init(Rng& rng)
@@ -123,7 +122,7 @@ struct CnnEncoder {
         conv2.backward(c.p1, e2, c.de2, c.dp1, c.conv2, ctx);
         pool1.backward(e1, c.p1, c.dp1, c.de1, c.pool1, ctx);
         add_skip(c.de1, dskip1, ctx);
-        conv1.backward(image, e1, c.de1, c.dimage, c.conv1, ctx);
+        conv1.backward_parameters(image, e1, c.de1, c.conv1, ctx);  // the image needs no gradient
     }
 
     template <class F>
