@@ -165,7 +165,7 @@ TEST_CASE("gemm: a hand-computed 2x2 product through every transpose")
     }
 }
 
-TEST_CASE_TEMPLATE("gemm: gathered rows give the bits of the same product on their copy, as A and as B", T, float, double)
+TEST_CASE_TEMPLATE("gemm: gathered rows give the bits of the same product on their copy, as A, as A transposed and as B", T, float, double)
 {
     ThreadPool pool(2);
     struct Case {
@@ -200,7 +200,15 @@ TEST_CASE_TEMPLATE("gemm: gathered rows give the bits of the same product on the
             for (ThreadPool* p : {static_cast<ThreadPool*>(nullptr), &pool}) {
                 std::vector<T> want = pa.c0, got = pa.c0;
                 gemm(Trans::no, t, pa.m, pa.n, K, pa.alpha, dense.data(), K, pa.b.data(), pa.ldb, beta, want.data(), pa.ldc, p);
-                gemm(g, t, pa.m, pa.n, K, pa.alpha, pa.b.data(), pa.ldb, beta, got.data(), pa.ldc, p);
+                gemm(Trans::no, g, t, pa.m, pa.n, K, pa.alpha, pa.b.data(), pa.ldb, beta, got.data(), pa.ldc, p);
+                CHECK(same_bits(got, want));
+            }
+            // As A transposed: C (K, other) = G^T (K, rows) * op(B).
+            const Problem<T> pt(Trans::yes, t, K, cs.other, cs.rows, T(1), beta, 1, seed + 4);
+            for (ThreadPool* p : {static_cast<ThreadPool*>(nullptr), &pool}) {
+                std::vector<T> want = pt.c0, got = pt.c0;
+                gemm(Trans::yes, t, pt.m, pt.n, cs.rows, pt.alpha, dense.data(), K, pt.b.data(), pt.ldb, beta, want.data(), pt.ldc, p);
+                gemm(Trans::yes, g, t, pt.m, pt.n, cs.rows, pt.alpha, pt.b.data(), pt.ldb, beta, got.data(), pt.ldc, p);
                 CHECK(same_bits(got, want));
             }
             // As B: C (other, K) = op(A) (other, rows) * G (rows, K).

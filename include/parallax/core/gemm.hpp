@@ -151,6 +151,15 @@ template <class X>
 inline constexpr bool is_gathered = false;
 template <class T>
 inline constexpr bool is_gathered<GatheredRows<T>> = true;
+// op(A) = G^T for gathered rows G: op(A)[i, k] = G.at(k, i).
+template <class T>
+struct GatheredT {
+    GatheredRows<T> g;
+};
+template <class X>
+inline constexpr bool is_gathered_t = false;
+template <class T>
+inline constexpr bool is_gathered_t<GatheredT<T>> = true;
 
 // A contiguous run of an A row inside one K block: `len` values at `offset` from the row's start.
 struct Piece {
@@ -442,14 +451,17 @@ void pack_a_transposed(const T* A, std::size_t lda, std::size_t i0, std::size_t 
             for (std::size_t r = 0; r < mr; ++r) dst[r] = r < rows ? src[r] : T(0);
 }
 
-// Where the micro-kernel reads op(A)[r, k]: MR row pointers with unit k stride, the K block being
-// `pieces` runs at the same offsets from every row pointer (one run for A as stored; a gathered A's
-// segments otherwise), or consecutive rows at a k stride (A transposed as stored, stride lda; or a
-// packed sliver, stride MR).
-template <class T, bool Strided, std::size_t MR = Blocking<T>::mr>
+// Where the micro-kernel reads op(A)[r, k]:
+//   unit:   MR row pointers with unit k stride, the K block being `pieces` runs at the same offsets
+//           from every row pointer (one run for A as stored; a gathered A's segments otherwise);
+//   stride: consecutive rows at a k stride (A transposed as stored, stride lda; or a packed sliver, stride MR);
+//   table:  consecutive rows at k offsets from a table (a gathered matrix transposed: its row offsets).
+enum class AStep { unit, stride, table };
+template <class T, AStep Step, std::size_t MR = Blocking<T>::mr>
 struct ASliver {
     const T* row[MR];
     std::size_t k_stride;
+    const std::size_t* k_index;
     const Piece* pieces;
     std::size_t n_pieces;
 };
@@ -457,8 +469,8 @@ struct ASliver {
 // C[0 : rows, 0 : cols] (row stride ldc) = alpha * sliver(A) * panel(B) + beta * C, NV registers wide.
 // C is read only when beta != 0. A ragged last register takes the same vector arithmetic through a
 // partial load and store, so an element's bits do not depend on where the tile edges fall.
-template <class T, std::size_t NV, bool Strided, std::size_t MR>
-PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided, MR>& a, const T* PARALLAX_RESTRICT b, T* c,
+template <class T, std::size_t NV, AStep Step, std::size_t MR>
+PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Step, MR>& a, const T* PARALLAX_RESTRICT b, T* c,
                                   std::size_t ldc, std::size_t rows, std::size_t cols, T alpha, T beta)
 {
     using V = batch<T>;
@@ -475,19 +487,21 @@ PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided, MR>&
 #pragma GCC unroll 8
         for (std::size_t v = 0; v < NV; ++v) acc[r][v] = V(T(0));
     // The same k order and FMA chain per element whatever the runs: a gathered A gives the bits of its copy.
-    const std::size_t n_pieces = Strided ? 1 : a.n_pieces;
+    constexpr bool unit = Step == AStep::unit;
+    const std::size_t n_pieces = unit ? a.n_pieces : 1;
     for (std::size_t p = 0; p < n_pieces; ++p) {
         const T* rp[mr];
 #pragma GCC unroll 16
-        for (std::size_t r = 0; r < mr; ++r) rp[r] = Strided ? a.row[0] + r : a.row[r] + a.pieces[p].offset;
-        const std::size_t len = Strided ? kc : a.pieces[p].len, ks = Strided ? a.k_stride : 1;
+        for (std::size_t r = 0; r < mr; ++r) rp[r] = unit ? a.row[r] + a.pieces[p].offset : a.row[0] + r;
+        const std::size_t len = unit ? a.pieces[p].len : kc;
         for (std::size_t k = 0; k < len; ++k, b += width) {
+            const std::size_t at = Step == AStep::unit ? k : Step == AStep::stride ? k * a.k_stride : a.k_index[k];
             V bv[NV];
 #pragma GCC unroll 8
             for (std::size_t v = 0; v < NV; ++v) bv[v] = V::load_aligned(b + v * lanes);
 #pragma GCC unroll 16
             for (std::size_t r = 0; r < mr; ++r) {
-                const V ar(rp[r][k * ks]);
+                const V ar(rp[r][at]);
 #pragma GCC unroll 8
                 for (std::size_t v = 0; v < NV; ++v) acc[r][v] = fma<T>(ar, bv[v], acc[r][v]);
             }
@@ -515,14 +529,14 @@ PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Strided, MR>&
 
 // The narrowest kernel that covers `cols` columns: whole registers only, so an edge of 8 floats
 // costs one register row, not NR.
-template <class T, bool Strided>
-PARALLAX_INLINE void micro_kernel_edge(std::size_t kc, const ASliver<T, Strided>& a, const T* b, T* c, std::size_t ldc,
+template <class T, AStep Step>
+PARALLAX_INLINE void micro_kernel_edge(std::size_t kc, const ASliver<T, Step>& a, const T* b, T* c, std::size_t ldc,
                                        std::size_t rows, std::size_t cols, T alpha, T beta)
 {
     constexpr std::size_t lanes = Blocking<T>::lanes;
     const std::size_t nv = (cols + lanes - 1) / lanes;
     unroll<Blocking<T>::nv>([&](auto v) {
-        if (v + 1 == nv) micro_kernel<T, decltype(v)::value + 1, Strided>(kc, a, b, c, ldc, rows, cols, alpha, beta);
+        if (v + 1 == nv) micro_kernel<T, decltype(v)::value + 1, Step>(kc, a, b, c, ldc, rows, cols, alpha, beta);
     });
 }
 
@@ -549,6 +563,7 @@ void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, s
     constexpr bool gathered_a = is_gathered<ASrc>;
     const bool trans_a = [&] {
         if constexpr (gathered_a) return false;
+        else if constexpr (is_gathered_t<ASrc>) return true;
         else return A.trans == Trans::yes;
     }();
     // Equal K blocks (300 -> 150 + 150, not 256 + 44). They depend on K alone: same sums on any split.
@@ -573,7 +588,7 @@ void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, s
             for (std::size_t r = 0; r < n; ++r) {
                 const std::size_t row = i + r < m1 ? i + r : i;
                 if constexpr (gathered_a) s.row[r] = A.base + A.row_offset[row];
-                else s.row[r] = A.data + row * A.ld + k0;
+                else if constexpr (!is_gathered_t<ASrc>) s.row[r] = A.data + row * A.ld + k0;
             }
             s.pieces = pieces;
             s.n_pieces = n_pieces;
@@ -582,16 +597,59 @@ void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, s
             const std::size_t nb = std::min(nb_max, n1 - j0);
             if constexpr (is_gathered<BSrc>) pack_b(B, j0, nb, k0, kc, pb);
             else pack_b(B.trans, B.data, B.ld, j0, nb, k0, kc, pb);
+            // C[i : i + rows, j0 : j0 + nb] from one sliver of op(A), a B panel at a time.
+            auto sweep = [&](const auto& sliver, std::size_t i, std::size_t rows) {
+                const T* bp = pb;
+                for (std::size_t q = 0; q < nb; q += nr) {
+                    const std::size_t cols = std::min(nr, nb - q);
+                    T* c = C + i * ldc + j0 + q;
+                    if (cols == nr) micro_kernel<T, Bl::nv>(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
+                    else micro_kernel_edge(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
+                    bp += kc * nr;
+                }
+            };
+            if constexpr (is_gathered_t<ASrc>) {
+                // op(A)'s rows are the gathered matrix's columns: consecutive within one of its runs,
+                // so tiles end where runs end and read in place, k at the offsets of the gathered rows.
+                const GatheredRows<T>& g = A.g;
+                for (std::size_t i = m0; i < m1;) {
+                    const std::size_t seg = i / g.seg_len, end = std::min(m1, (seg + 1) * g.seg_len);
+                    const T* first = g.base + seg * g.seg_stride + (i - seg * g.seg_len);
+                    if (nb <= Bl::lanes && i + Bl::mr_narrow <= end) {
+                        ASliver<T, AStep::table, Bl::mr_narrow> t{};
+                        t.row[0] = first;
+                        t.k_index = g.row_offset + k0;
+                        micro_kernel<T, 1>(kc, t, pb, C + i * ldc + j0, ldc, Bl::mr_narrow, nb, alpha, b_eff);
+                        i += Bl::mr_narrow;
+                        continue;
+                    }
+                    const std::size_t rows = std::min(mr, end - i);
+                    if (rows == mr) {
+                        ASliver<T, AStep::table> t{};
+                        t.row[0] = first;
+                        t.k_index = g.row_offset + k0;
+                        sweep(t, i, rows);
+                    } else {  // a ragged tile would read past its run: a zero-padded copy instead
+                        for (std::size_t k = 0; k < kc; ++k)
+                            for (std::size_t r = 0; r < mr; ++r) pa[k * mr + r] = r < rows ? first[g.row_offset[k0 + k] + r] : T(0);
+                        ASliver<T, AStep::stride> t{};
+                        t.row[0] = pa;
+                        t.k_stride = mr;
+                        sweep(t, i, rows);
+                    }
+                    i += rows;
+                }
+            } else {
             std::size_t i = m0;
             if (nb <= Bl::lanes)
                 for (constexpr std::size_t mrn = Bl::mr_narrow; i + mrn <= m1; i += mrn) {
                     T* c = C + i * ldc + j0;
                     if (!trans_a) {
-                        ASliver<T, false, mrn> s{};
+                        ASliver<T, AStep::unit, mrn> s{};
                         rows_at(s, i);
                         micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
-                    } else if constexpr (!gathered_a) {
-                        ASliver<T, true, mrn> s{};
+                    } else if constexpr (!gathered_a && !is_gathered_t<ASrc>) {
+                        ASliver<T, AStep::stride, mrn> s{};
                         s.row[0] = A.data + k0 * A.ld + i;
                         s.k_stride = A.ld;
                         micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
@@ -599,22 +657,12 @@ void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, s
                 }
             for (; i < m1; i += mr) {
                 const std::size_t rows = std::min(mr, m1 - i);
-                auto sweep = [&](const auto& sliver) {
-                    const T* bp = pb;
-                    for (std::size_t q = 0; q < nb; q += nr) {
-                        const std::size_t cols = std::min(nr, nb - q);
-                        T* c = C + i * ldc + j0 + q;
-                        if (cols == nr) micro_kernel<T, Bl::nv>(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
-                        else micro_kernel_edge(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
-                        bp += kc * nr;
-                    }
-                };
                 if (!trans_a) {
-                    ASliver<T, false> s{};
+                    ASliver<T, AStep::unit> s{};
                     rows_at(s, i);
-                    sweep(s);
-                } else if constexpr (!gathered_a) {
-                    ASliver<T, true> s{};
+                    sweep(s, i, rows);
+                } else if constexpr (!gathered_a && !is_gathered_t<ASrc>) {
+                    ASliver<T, AStep::stride> s{};
                     s.k_stride = A.ld;
                     if (rows == mr && nb <= 2 * nr) {
                         s.row[0] = A.data + k0 * A.ld + i;  // read in place: a packed copy would serve only one or two panels
@@ -623,8 +671,9 @@ void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, s
                         s.row[0] = pa;
                         s.k_stride = mr;
                     }
-                    sweep(s);
+                    sweep(s, i, rows);
                 }
+            }
             }
         }
     }
@@ -706,18 +755,23 @@ void gemm_gathered(std::size_t rows, std::size_t cols, const GatheredRows<T>& g,
 
 }  // namespace detail
 
-// C = alpha * A * op(B) + beta * C with A (M, K) gathered: a convolution without im2col. The
-// fast path gives the bits of gemm on the copied-out A, for any thread count.
+// C = alpha * op(A) * op(B) + beta * C with A gathered: (M, K), a convolution without im2col; or,
+// transposed, (K, M): a conv's weight gradient as dW^T = col^T dy, which packs only dy (the better
+// form for few output channels). The fast path gives the bits of gemm on the copied-out A, for any
+// thread count.
 template <class T>
-void gemm(const GatheredRows<T>& A, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* B, std::size_t ldb,
-          T beta, T* C, std::size_t ldc, ThreadPool* pool = nullptr)
+void gemm(Trans ta, const GatheredRows<T>& A, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alpha, const T* B,
+          std::size_t ldb, T beta, T* C, std::size_t ldc, ThreadPool* pool = nullptr)
 {
-    if (M == 0 || N == 0 || K == 0 || alpha == T(0)) return gemm(Trans::no, tb, M, N, K, alpha, B, 0, B, ldb, beta, C, ldc, pool);
-    detail::gemm_gathered(M, K, A, [&] {
+    if (M == 0 || N == 0 || K == 0 || alpha == T(0)) return gemm(ta, tb, M, N, K, alpha, B, 0, B, ldb, beta, C, ldc, pool);
+    const bool t = ta == Trans::yes;
+    detail::gemm_gathered(t ? K : M, t ? M : K, A, [&] {
 #if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
-        detail::gemm_fast::gemm(A, detail::gemm_fast::Dense<T>{tb, B, ldb}, M, N, K, alpha, beta, C, ldc, pool);
+        namespace f = detail::gemm_fast;
+        if (t) f::gemm(f::GatheredT<T>{A}, f::Dense<T>{tb, B, ldb}, M, N, K, alpha, beta, C, ldc, pool);
+        else f::gemm(A, f::Dense<T>{tb, B, ldb}, M, N, K, alpha, beta, C, ldc, pool);
 #endif
-    }, [&](const T* a) { gemm(Trans::no, tb, M, N, K, alpha, a, K, B, ldb, beta, C, ldc, pool); });
+    }, [&](const T* a) { gemm(ta, tb, M, N, K, alpha, a, t ? M : K, B, ldb, beta, C, ldc, pool); });
 }
 
 // C = alpha * op(A) * B + beta * C with B (K, N) gathered (a convolution's weight gradient).

@@ -156,7 +156,7 @@ void conv2d_forward(const Conv2dGeometry& g, std::size_t batch, const T* x, cons
             for (std::size_t p = 0; p < m; ++p) std::copy_n(bias, g.out, yb + p * g.out);
         const T beta = bias ? T(1) : T(0);
         if (direct) gemm(Trans::no, Trans::yes, m, g.out, width, T(1), x + p0 * width, width, w, width, beta, yb, g.out, pool);
-        else gemm(conv2d_gather(g, x, r0, r1, s, pool), Trans::yes, m, g.out, width, T(1), w, width, beta, yb, g.out, pool);
+        else gemm(Trans::no, conv2d_gather(g, x, r0, r1, s, pool), Trans::yes, m, g.out, width, T(1), w, width, beta, yb, g.out, pool);
     }
 }
 
@@ -180,11 +180,21 @@ void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, con
         return;
     }
     const std::size_t threads = pool ? pool->size() : 1, block = conv2d_block_rows(g, rows, threads);
+    // Few output channels: dW^T = col^T dy, which packs only dy; dW = dy^T col would pack col (the
+    // im2col copy again) to serve only Out / 6 row tiles. Added in transposed at the end.
+    const bool transposed = g.out <= 32;
+    if (transposed) s.aux.resize(std::max(s.aux.size(), width * g.out));
     for (std::size_t r0 = 0; r0 < rows; r0 += block) {
         const std::size_t r1 = std::min(rows, r0 + block), m = (r1 - r0) * g.wo;
-        gemm(Trans::yes, g.out, width, m, T(1), dy + r0 * g.wo * g.out, g.out, conv2d_gather(g, x, r0, r1, s, pool), T(1), dw,
-             width, pool);
+        const T* dyb = dy + r0 * g.wo * g.out;
+        if (transposed)
+            gemm(Trans::yes, conv2d_gather(g, x, r0, r1, s, pool), Trans::no, width, g.out, m, T(1), dyb, g.out, r0 == 0 ? T(0) : T(1),
+                 s.aux.data(), g.out, pool);
+        else gemm(Trans::yes, g.out, width, m, T(1), dyb, g.out, conv2d_gather(g, x, r0, r1, s, pool), T(1), dw, width, pool);
     }
+    if (transposed)
+        for (std::size_t o = 0; o < g.out; ++o)
+            for (std::size_t j = 0; j < width; ++j) dw[o * width + j] += s.aux[j * g.out + o];
     if (!dx) return;
     if (g.stride == 1 && g.pad < g.k) {
         // A stride-1 conv's dx is the stride-1 conv of dy, padded K-1-P, with the kernel turned 180
@@ -198,7 +208,7 @@ void conv2d_backward(const Conv2dGeometry& g, std::size_t batch, const T* x, con
         const std::size_t t_rows = batch * g.h, t_block = conv2d_block_rows(t, t_rows, threads);
         for (std::size_t r0 = 0; r0 < t_rows; r0 += t_block) {
             const std::size_t r1 = std::min(t_rows, r0 + t_block), m = (r1 - r0) * g.w;
-            gemm(conv2d_gather(t, dy, r0, r1, s, pool), Trans::no, m, g.c, t.col_width(), T(1), s.aux.data(), g.c, T(0),
+            gemm(Trans::no, conv2d_gather(t, dy, r0, r1, s, pool), Trans::no, m, g.c, t.col_width(), T(1), s.aux.data(), g.c, T(0),
                  dx + r0 * g.w * g.c, g.c, pool);
         }
         return;
