@@ -7,6 +7,8 @@
 // M or N stripes across the pool; K never is, so the bits depend on K only, not on the thread count.
 // With no xsimd register for T (or PARALLAX_NO_SIMD), Eigen's GEBP runs. `gemm_reference` is the
 // naive triple loop the tests and bench check against. A is (M, K) with leading dimension lda, or (K, M) when trans_a.
+// Either operand may also be GatheredRows (rows read in place from scattered runs): the convolutions'
+// im2col matrices, never copied out.
 //   parallax::gemm(parallax::Trans::no, parallax::Trans::yes, M, N, K, 1.f, x, K, w, K, 0.f, y, N, &pool);
 #pragma once
 
