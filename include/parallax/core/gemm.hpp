@@ -433,7 +433,7 @@ void pack_b(const GatheredRows<T>& B, std::size_t j0, std::size_t nb, std::size_
                 if (c < n) store_partial(out + c, n - c, load_partial(src + c, n - c));
                 j += n;
             }
-            std::fill(d + cols, d + width, T(0));
+            if (cols < width) std::fill(d + cols, d + width, T(0));
         }
         dst += kc * width;
     }
@@ -642,40 +642,40 @@ void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, s
                     i += rows;
                 }
             } else {
-            std::size_t i = m0;
-            if (nb <= Bl::lanes)
-                for (constexpr std::size_t mrn = Bl::mr_narrow; i + mrn <= m1; i += mrn) {
-                    T* c = C + i * ldc + j0;
+                std::size_t i = m0;
+                if (nb <= Bl::lanes)
+                    for (constexpr std::size_t mrn = Bl::mr_narrow; i + mrn <= m1; i += mrn) {
+                        T* c = C + i * ldc + j0;
+                        if (!trans_a) {
+                            ASliver<T, AStep::unit, mrn> s{};
+                            rows_at(s, i);
+                            micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
+                        } else if constexpr (!gathered_a) {
+                            ASliver<T, AStep::stride, mrn> s{};
+                            s.row[0] = A.data + k0 * A.ld + i;
+                            s.k_stride = A.ld;
+                            micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
+                        }
+                    }
+                for (; i < m1; i += mr) {
+                    const std::size_t rows = std::min(mr, m1 - i);
                     if (!trans_a) {
-                        ASliver<T, AStep::unit, mrn> s{};
+                        ASliver<T, AStep::unit> s{};
                         rows_at(s, i);
-                        micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
-                    } else if constexpr (!gathered_a && !is_gathered_t<ASrc>) {
-                        ASliver<T, AStep::stride, mrn> s{};
-                        s.row[0] = A.data + k0 * A.ld + i;
+                        sweep(s, i, rows);
+                    } else if constexpr (!gathered_a) {
+                        ASliver<T, AStep::stride> s{};
                         s.k_stride = A.ld;
-                        micro_kernel<T, 1>(kc, s, pb, c, ldc, mrn, nb, alpha, b_eff);
+                        if (rows == mr && nb <= 2 * nr) {
+                            s.row[0] = A.data + k0 * A.ld + i;  // read in place: a packed copy would serve only one or two panels
+                        } else {
+                            pack_a_transposed(A.data, A.ld, i, rows, k0, kc, pa);
+                            s.row[0] = pa;
+                            s.k_stride = mr;
+                        }
+                        sweep(s, i, rows);
                     }
                 }
-            for (; i < m1; i += mr) {
-                const std::size_t rows = std::min(mr, m1 - i);
-                if (!trans_a) {
-                    ASliver<T, AStep::unit> s{};
-                    rows_at(s, i);
-                    sweep(s, i, rows);
-                } else if constexpr (!gathered_a && !is_gathered_t<ASrc>) {
-                    ASliver<T, AStep::stride> s{};
-                    s.k_stride = A.ld;
-                    if (rows == mr && nb <= 2 * nr) {
-                        s.row[0] = A.data + k0 * A.ld + i;  // read in place: a packed copy would serve only one or two panels
-                    } else {
-                        pack_a_transposed(A.data, A.ld, i, rows, k0, kc, pa);
-                        s.row[0] = pa;
-                        s.k_stride = mr;
-                    }
-                    sweep(s, i, rows);
-                }
-            }
             }
         }
     }
