@@ -44,7 +44,7 @@ template <class T>
 struct Conv2dScratch {
     std::vector<T> pad;                 // zero-padded input rows of one block
     std::vector<std::size_t> rows;      // per output pixel of the block: where its receptive field starts in `pad`
-    std::vector<T> aux;                 // the flipped kernel (stride-1 dx), or d loss / d col (strided dx)
+    std::vector<T> aux;                 // dW^T (few outputs), then the flipped kernel (stride-1 dx) or d loss / d col (strided dx)
     std::vector<double> db;             // (Out) bias-gradient accumulator
 };
 
