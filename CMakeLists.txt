@@ -78,3 +78,18 @@ endif()
 if(PARALLAX_BUILD_BENCH)
     add_subdirectory(bench)
 endif()
+
+# The Python binding (python/): on by default when pybind11 (Debian: pybind11-dev, python3-dev) is
+# found. Pick the interpreter with -DPython_EXECUTABLE=/usr/bin/python3 when several are on PATH.
+if(PROJECT_IS_TOP_LEVEL OR PARALLAX_BUILD_PYTHON)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 2.6 CONFIG QUIET)
+endif()
+option(PARALLAX_BUILD_PYTHON "Build the Python module parallax (python/, pybind11)" ${pybind11_FOUND})
+if(PARALLAX_BUILD_PYTHON)
+    if(NOT pybind11_FOUND)
+        message(FATAL_ERROR "parallax: PARALLAX_BUILD_PYTHON is ON but pybind11 was not found; "
+                            "install pybind11-dev and python3-dev (scripts/install_deps.sh does), or pass -DPARALLAX_BUILD_PYTHON=OFF")
+    endif()
+    add_subdirectory(python)
+endif()
