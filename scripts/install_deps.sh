@@ -2,13 +2,15 @@
 # Installs what parallax needs to build and test, from Debian 12 packages (nothing is downloaded
 # from anywhere else). Idempotent: when every package is already installed it does nothing, so a
 # warm machine needs no network.
-#   bash scripts/install_deps.sh           # build + test: compilers, CMake, Meson, the header libraries
+#   bash scripts/install_deps.sh           # build + test: compilers, CMake, Meson, the header libraries,
+#                                          # pybind11, numpy and pytest for the Python module
 #   bash scripts/install_deps.sh --bench   # also the bench baselines and reference scripts (OpenBLAS, OpenCV, PyTorch)
 set -euo pipefail
 
 packages=(libeigen3-dev libxsimd-dev doctest-dev libstb-dev nlohmann-json3-dev
-          cmake meson ninja-build g++ clang pkg-config python3)
-bench_packages=(libopenblas-dev libopencv-dev python3-torch python3-numpy python3-skimage)
+          cmake meson ninja-build g++ clang pkg-config python3
+          python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest)  # the Python module and its tests
+bench_packages=(libopenblas-dev libopencv-dev python3-torch python3-skimage)
 
 for arg in "$@"; do
     case "$arg" in

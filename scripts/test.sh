@@ -8,6 +8,9 @@
 #               (scripts/check_inline.py and its self-test)
 #   cmake-gcc   GCC 12, -Wall -Wextra: tests, examples (and benches outside CI) built; ctest runs the
 #               doctest programs and the compile-fail cases
+#   python      the pybind11 module parallax and its C++ reference program (built in the cmake-gcc
+#               folder), then pytest python/tests; a missing pybind11 is a failure, since
+#               install_deps.sh installs it; the torch test is skipped where python3-torch is absent
 #   meson-clang Clang 14 through Meson (warning_level=2): the same tests and compile-fail cases, so
 #               every test is built by both compilers, and one self-containment check per public
 #               header (once is enough: both compilers read the same libstdc++, and a header's own
@@ -18,7 +21,8 @@
 #
 # Environment: PARALLAX_BUILD_ROOT (default build-test), PARALLAX_JOBS (default nproc),
 # PARALLAX_ONE_TU_BUDGET_S (default 120), PARALLAX_SKIP_DEPS=1 (do not run install_deps.sh),
-# PARALLAX_WERROR (default 1: warnings are errors).
+# PARALLAX_WERROR (default 1: warnings are errors), PARALLAX_PYTHON (default /usr/bin/python3, where
+# Debian's numpy and pytest live, else python3 on PATH).
 # `--clean` wipes the build root first (CI starts from a clean clone anyway).
 set -uo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -37,7 +41,7 @@ if [[ "${PARALLAX_WERROR:-1}" == 1 ]]; then werror_cmake=ON; werror_meson=true; 
 for arg in "$@"; do
     case "$arg" in
         --clean) rm -rf "$root" ;;
-        -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
         *) echo "test.sh: unknown argument '$arg' (try --help)" >&2; exit 2 ;;
     esac
 done
@@ -51,6 +55,9 @@ logs="$root/logs"
 
 pick() { for c in "$@"; do command -v "$c" >/dev/null 2>&1 && { echo "$c"; return; }; done; echo "$1"; }
 gxx="$(pick g++-12 g++)"
+# The interpreter the module is built for and tested with: Debian's, which has numpy and pytest
+# (a pyenv or venv python3 earlier on PATH usually has neither).
+python="${PARALLAX_PYTHON:-$(pick /usr/bin/python3 python3)}"
 clangxx="$(pick clang++-14 clang++)"
 echo "test.sh: GCC $("$gxx" -dumpfullversion 2>/dev/null), Clang $("$clangxx" -dumpversion 2>/dev/null), $jobs jobs, build root $root"
 
@@ -83,7 +90,8 @@ t0=$SECONDS; p=0; f=0; note=""
 gcc_dir="$root/cmake-gcc"
 if logged cmake_gcc_configure cmake -S . -B "$gcc_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
         -DCMAKE_CXX_COMPILER="$gxx" -DPARALLAX_WERROR="$werror_cmake" -DPARALLAX_BUILD_TESTS=ON \
-        -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH="$bench" -DPARALLAX_HEADER_CHECKS=OFF; then
+        -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH="$bench" -DPARALLAX_HEADER_CHECKS=OFF \
+        -DPython_EXECUTABLE="$python" -UPARALLAX_BUILD_PYTHON; then  # -U: re-decide from whether pybind11 is found now
     # -k 0: build everything that can be built, so one broken test does not hide the others.
     if logged cmake_gcc_build ninja -C "$gcc_dir" -j "$jobs" -k 0; then
         p=$((p + 1))
@@ -102,6 +110,28 @@ else
     f=$((f + 1)); note="configure failed"
 fi
 record cmake-gcc "$p" "$f" $((SECONDS - t0)) "$note"
+
+# ---------------------------------------------------------------------------------------------
+section "Python module ($python): build + pytest"
+t0=$SECONDS; p=0; f=0; note=""
+if ! grep -q '^PARALLAX_BUILD_PYTHON:BOOL=ON' "$gcc_dir/CMakeCache.txt" 2>/dev/null; then
+    # Not a skip: install_deps.sh installs pybind11, so its absence is a broken setup.
+    f=1; note="module not configured: pybind11 or python3-dev not found (install_deps.sh installs pybind11-dev, python3-dev)"
+elif logged python_build ninja -C "$gcc_dir" -j "$jobs" parallax_python parallax_python_reference; then
+    PYTHONPATH="$gcc_dir/python" PARALLAX_PYTHON_BUILD="$gcc_dir/python" \
+        logged pytest "$python" -m pytest python/tests -q -rs -p no:cacheprovider
+    last="$(grep -E '[0-9]+ (passed|failed|errors?|skipped)' "$logs/pytest.log" | tail -n1)"
+    if [[ -n "$last" ]]; then
+        n_of() { grep -oE "[0-9]+ $1" <<<"$last" | grep -oE '^[0-9]+' || echo 0; }
+        p=$(n_of passed); f=$(( $(n_of failed) + $(n_of "errors?") ))
+        skipped=$(n_of skipped); [[ $skipped -gt 0 ]] && note="$skipped skipped (see $logs/pytest.log)"
+    else
+        f=1; note="pytest did not report (is python3-pytest installed for $python?)"
+    fi
+else
+    f=1; note="module build failed, see $logs/python_build.log"
+fi
+record python "$p" "$f" $((SECONDS - t0)) "$note"
 
 # ---------------------------------------------------------------------------------------------
 section "Meson + Clang ($clangxx): build"

@@ -30,6 +30,8 @@
 #include <string>
 #include <vector>
 
+#include <time.h>
+
 namespace py = pybind11;
 
 namespace parallax::python {
@@ -572,8 +574,8 @@ private:
     bool started_ = false, render_right_ = true;
 };
 
-// The bench's C++ side: the same env stepped from C++ with the same actions, no Python in the
-// loop, in the same process and build as the binding. Returns the seconds the steps took.
+// bench/python's C++ side: the same env stepped from C++ with the same actions, no Python in the
+// loop, in the same process and build as the binding. Returns the steps' thread CPU seconds.
 double cpp_step_loop(const std::string& world, int resolution, const FloatIn& actions, std::uint64_t seed, const std::string& params_json)
 {
     const Terrain t = terrain_of(world);
@@ -584,14 +586,38 @@ double cpp_step_loop(const std::string& world, int resolution, const FloatIn& ac
     py::gil_scoped_release nogil;
     std::uint64_t episode = 0;
     env->reset(Rng(seed));
+    // Thread CPU time, as Python's time.thread_time(): on a loaded machine wall time mostly
+    // measures the other processes.
+    auto cpu = [] {
+        timespec ts;
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+        return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+    };
     double seconds = 0;
     for (std::size_t i = 0; i < steps; ++i) {
         if (env->done()) env->reset(Rng(seed).split(++episode));  // resets are not timed (as in Python's loop)
-        const auto t0 = std::chrono::steady_clock::now();
+        const double t0 = cpu();
         env->step(a[i]);
-        seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        seconds += cpu() - t0;
     }
     return seconds;
+}
+
+// The same for a VecEnv: `actions` is (steps, n, 4); the envs auto-reset inside their steps.
+double cpp_vec_step_loop(std::size_t n, const std::string& world, int resolution, std::size_t threads, const FloatIn& actions,
+                         std::uint64_t seed, const std::string& params_json)
+{
+    const Terrain t = terrain_of(world);
+    std::unique_ptr<ThreadPool> pool = threads > 1 ? std::make_unique<ThreadPool>(threads) : nullptr;
+    auto envs = make_vec_env(n, t, resolution, params_of(t, params_json), pool.get());
+    const std::size_t steps = std::size_t(actions.size()) / (4 * n);
+    std::vector<std::array<float, 4>> a(steps * n);
+    for (std::size_t i = 0; i < a.size(); ++i) a[i] = {actions.data()[4 * i], actions.data()[4 * i + 1], actions.data()[4 * i + 2], actions.data()[4 * i + 3]};
+    py::gil_scoped_release nogil;
+    envs->reset(seed);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t s = 0; s < steps; ++s) envs->step(std::span<const std::array<float, 4>>(a.data() + s * n, n));
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace
@@ -645,6 +671,8 @@ void bind_env(py::module_& m)
         .def_property_readonly("intrinsics", &PyVecEnv::intrinsics);
 
     m.def("_cpp_step_loop", &cpp_step_loop, py::arg("world"), py::arg("resolution"), py::arg("actions"), py::arg("seed"), py::arg("params_json"));
+    m.def("_cpp_vec_step_loop", &cpp_vec_step_loop, py::arg("n"), py::arg("world"), py::arg("resolution"), py::arg("threads"), py::arg("actions"),
+          py::arg("seed"), py::arg("params_json"));
 }
 
 }  // namespace parallax::python
