@@ -81,11 +81,16 @@ endif()
 
 # The Python binding (python/): on by default when pybind11 (Debian: pybind11-dev, python3-dev) is
 # found. Pick the interpreter with -DPython_EXECUTABLE=/usr/bin/python3 when several are on PATH.
+# As a subproject parallax builds no module unless asked, even when the parent found pybind11.
+set(PARALLAX_PYTHON_DEFAULT OFF)
 if(PROJECT_IS_TOP_LEVEL OR PARALLAX_BUILD_PYTHON)
     set(PYBIND11_FINDPYTHON ON)
     find_package(pybind11 2.6 CONFIG QUIET)
+    if(PROJECT_IS_TOP_LEVEL AND pybind11_FOUND)
+        set(PARALLAX_PYTHON_DEFAULT ON)
+    endif()
 endif()
-option(PARALLAX_BUILD_PYTHON "Build the Python module parallax (python/, pybind11)" ${pybind11_FOUND})
+option(PARALLAX_BUILD_PYTHON "Build the Python module parallax (python/, pybind11)" ${PARALLAX_PYTHON_DEFAULT})
 if(PARALLAX_BUILD_PYTHON)
     if(NOT pybind11_FOUND)
         message(FATAL_ERROR "parallax: PARALLAX_BUILD_PYTHON is ON but pybind11 was not found; "
