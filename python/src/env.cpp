@@ -102,6 +102,7 @@ public:
     virtual void reset(std::uint64_t seed) = 0;
     virtual void step(std::span<const std::array<float, 4>> actions) = 0;
     virtual StepOut transition(std::size_t i) const = 0;
+    virtual const NavInfo& reset_info(std::size_t i) const = 0;  // env i's info as its episode began
     virtual const render::RenderTarget& left(std::size_t i) const = 0;
     virtual const render::RenderTarget& right(std::size_t i) const = 0;
     virtual const float* nav(std::size_t i) const = 0;
@@ -129,6 +130,7 @@ public:
         const auto& t = envs_.transition(i);
         return {t.reward, t.terminated, t.truncated, t.info};
     }
+    const NavInfo& reset_info(std::size_t i) const override { return envs_.env(i).last().info; }
     const render::RenderTarget& left(std::size_t i) const override { return envs_.env(i).left_frame(); }
     const render::RenderTarget& right(std::size_t i) const override { return envs_.env(i).right_frame(); }
     const float* nav(std::size_t i) const override { return envs_.observation(i).nav.data(); }
@@ -518,7 +520,8 @@ private:
         py::array_t<std::int64_t> steps{py::ssize_t(n)};
         bool any = false;
         for (std::size_t i = 0; i < n; ++i) {
-            const StepOut t = envs_->transition(i);
+            StepOut t = envs_->transition(i);
+            if (!with_finals) t.info = envs_->reset_info(i);  // after reset(): the new episodes' infos
             collision.mutable_data()[i] = t.info.collision;
             success.mutable_data()[i] = t.info.success;
             contact.mutable_data()[i] = std::int8_t(t.info.contact);

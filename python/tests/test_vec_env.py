@@ -63,7 +63,8 @@ def test_same_steps_as_the_cpp_vec_env_on_any_thread_count(reference_exe):
 def test_autoreset_is_same_step():
     # 5-step episodes flown gently: every env is truncated in step 5 together.
     envs = parallax.VecEnv(2, resolution=32, time_limit=0.5)
-    obs0, _ = envs.reset(seed=4)
+    obs0, info0 = envs.reset(seed=4)
+    assert list(info0["steps"]) == [0, 0] and (info0["distance_to_goal"] > 33).all()  # the new episodes' infos
     hover = np.zeros((2, 4), np.float32)
     go = np.tile(np.array([1, 0, 0, 0], np.float32), (2, 1))
     for t in range(4):
