@@ -78,6 +78,14 @@ inline std::string simd()
 #endif
 }
 
+// The 1-minute load average (/proc/loadavg), so a figure says how busy the machine was.
+inline std::string load_average()
+{
+    std::ifstream f("/proc/loadavg");
+    std::string l;
+    return f >> l ? l : std::string("unknown");
+}
+
 inline void print_machine(const char* what)
 {
     std::printf("# %s\n# machine: %s, %u hardware threads; compiler: %s; compiled for %s\n", what, cpu_model().c_str(),

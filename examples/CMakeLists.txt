@@ -6,3 +6,9 @@ foreach(src ${PARALLAX_EXAMPLE_SOURCES})
     target_link_libraries(${name} PRIVATE parallax::parallax)
     target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
 endforeach()
+
+# The navigation study program's resume and shard split, end to end (seconds).
+if(PARALLAX_BUILD_TESTS)
+    add_test(NAME reproduce_navigation_resume
+             COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_reproduce_navigation.sh ${CMAKE_BINARY_DIR})
+endif()

@@ -21,6 +21,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -198,14 +199,58 @@ void plot_top_view(const typename Env::Params& params, std::uint64_t eval_seed, 
     io::write_png(path, c.img);
 }
 
-// What one seed produced.
+// What one seed produced. `finished`: trained to cfg.steps and evaluated; otherwise it stopped at its
+// deadline after a checkpoint, and a re-run resumes it. A finished seed leaves result.json, so a later
+// run (another study, or the report of a sharded one) reads it instead of training again.
 struct SeedResult {
     std::vector<double> eval_steps, eval_progress, eval_reward;
     std::vector<rl::NavEpisode> final_episodes;
     Json masked = Json::object();
-    double seconds = 0;
+    double seconds = 0;  // training wall time, summed over every sitting
     bool resumed = false;
+    bool finished = false;
 };
+inline Json to_json(const SeedResult& r)
+{
+    Json eps = Json::array();
+    for (const auto& e : r.final_episodes) {
+        Json path = Json::array();
+        for (const auto& p : e.path) path.push_back({p[0], p[1], p[2]});
+        eps.push_back({{"return", e.episode_return}, {"progress", e.progress}, {"success", e.success}, {"collision", e.collision},
+                       {"steps", e.steps}, {"path", path}});
+    }
+    return {{"eval_steps", r.eval_steps}, {"eval_progress", r.eval_progress}, {"eval_reward", r.eval_reward}, {"final_episodes", eps},
+            {"masked", r.masked}, {"seconds", r.seconds}, {"finished", r.finished}};
+}
+inline SeedResult seed_result_from_json(const Json& j)
+{
+    SeedResult r;
+    r.eval_steps = j.at("eval_steps").get<std::vector<double>>();
+    r.eval_progress = j.at("eval_progress").get<std::vector<double>>();
+    r.eval_reward = j.at("eval_reward").get<std::vector<double>>();
+    for (const auto& e : j.at("final_episodes")) {
+        rl::NavEpisode ep;
+        ep.episode_return = e.at("return").get<double>();
+        ep.progress = e.at("progress").get<double>();
+        ep.success = e.at("success").get<bool>();
+        ep.collision = e.at("collision").get<bool>();
+        ep.steps = e.at("steps").get<std::size_t>();
+        for (const auto& p : e.at("path")) ep.path.push_back({p[0].get<float>(), p[1].get<float>(), p[2].get<float>()});
+        r.final_episodes.push_back(std::move(ep));
+    }
+    r.masked = j.at("masked");
+    r.seconds = j.at("seconds").get<double>();
+    r.finished = j.at("finished").get<bool>();
+    return r;
+}
+
+// The rollout's thread pool: every thread but the asynchronous auxiliary trainer's own.
+inline std::size_t rollout_threads(const RunConfig& cfg, bool auxiliary)
+{
+    const std::size_t all = cfg.threads ? cfg.threads : default_thread_count();
+    const bool async = auxiliary && cfg.agent.aux_schedule == "async";
+    return async && all > cfg.agent.aux_threads ? all - cfg.agent.aux_threads : async ? 1 : all;
+}
 
 // Everything besides tensors that the checkpoint carries: the agent's fixed-size state rides in the
 // optimizer slot of io::save_checkpoint (named spans), the env replay logs in blobs.
@@ -216,16 +261,28 @@ struct StateView {
     void visit_state(F&& f) { agent.visit_state(f); }
 };
 
+// One seed of one setup in <cfg.out>/seed_<seed>/: trains (resuming its checkpoint), evaluates every
+// eval_every steps, and at the end runs the final and masked evaluations and writes result.json. With
+// a deadline it stops after the first checkpoint past it (finished = false).
 template <class Env, class Extractor, class Printer>
-SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params, std::uint64_t seed, ThreadPool& pool, Printer&& print)
+SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params, std::uint64_t seed, ThreadPool& pool, Printer&& print,
+                    std::optional<std::chrono::steady_clock::time_point> deadline = std::nullopt)
 {
     using Agent = rl::NavPpo<Env, Extractor>;
     namespace fs = std::filesystem;
     const fs::path dir = fs::path(cfg.out) / ("seed_" + std::to_string(seed));
+    const fs::path result_path = dir / "result.json";
+    if (cfg.resume && fs::exists(result_path)) {
+        SeedResult done = seed_result_from_json(io::read_json(result_path));
+        done.resumed = true;
+        print("seed " + std::to_string(seed) + ": finished earlier, read " + result_path.string() + "\n");
+        return done;
+    }
     fs::create_directories(dir);
     auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);
     agent->set_lr_horizon(cfg.steps);
     SeedResult res;
+    double seconds_before = 0;
     std::vector<std::string> log_lines;
     const fs::path ckpt = dir / "checkpoint.bin", log_path = dir / "log.jsonl";
     if (cfg.resume && fs::exists(ckpt)) {
@@ -238,6 +295,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
             res.eval_progress.push_back(e[1]);
             res.eval_reward.push_back(e[2]);
         }
+        if (extras.metadata.contains("seconds")) seconds_before = extras.metadata.at("seconds").template get<double>();
         res.resumed = true;
         print("seed " + std::to_string(seed) + ": resumed at step " + std::to_string(agent->steps()) + " from " + ckpt.string() + "\n");
     }
@@ -303,9 +361,12 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
             print(line);
             while (next_eval <= agent->steps()) next_eval += cfg.eval_every;
         }
-        if ((cfg.checkpoint_every && rollouts % cfg.checkpoint_every == 0) || agent->steps() >= cfg.steps) {
+        const bool out_of_time = deadline && std::chrono::steady_clock::now() >= *deadline;
+        if ((cfg.checkpoint_every && rollouts % cfg.checkpoint_every == 0) || agent->steps() >= cfg.steps || out_of_time) {
+            const double secs_all = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             io::CheckpointExtras extras;
-            extras.metadata = {{"program", "train_navigation"}, {"config", io::to_json(cfg)}, {"seed", seed}, {"steps", agent->steps()}};
+            extras.metadata = {{"program", "train_navigation"}, {"config", io::to_json(cfg)}, {"seed", seed}, {"steps", agent->steps()},
+                               {"seconds", secs_all}};
             extras.metadata["log"] = log_lines;
             Json evals = Json::array();
             for (std::size_t k = 0; k < res.eval_steps.size(); ++k) evals.push_back({res.eval_steps[k], res.eval_progress[k], res.eval_reward[k]});
@@ -315,8 +376,14 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
             io::save_checkpoint(ckpt, *agent, sv, extras);
         }
         write_log();
+        if (out_of_time && agent->steps() < cfg.steps) {
+            res.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            print("seed " + std::to_string(seed) + ": time budget spent at step " + std::to_string(agent->steps()) +
+                  "; checkpointed, a re-run with the same --out resumes\n");
+            return res;
+        }
     }
-    res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    res.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     res.final_episodes = agent->evaluate(cfg.final_episodes, cfg.eval_seed, {}, true);
     if (cfg.masked) {
         res.masked["image"] = to_json(summarize(agent->evaluate(cfg.final_episodes, cfg.eval_seed, {rl::NavMask::Kind::image, 0})));
@@ -324,6 +391,8 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
         for (std::size_t i = 0; i < Env::nav_dim; ++i)
             res.masked[names[i]] = to_json(summarize(agent->evaluate(cfg.final_episodes, cfg.eval_seed, {rl::NavMask::Kind::nav, i})));
     }
+    res.finished = true;
+    io::write_file_atomic(result_path, to_json(res).dump() + "\n");
     return res;
 }
 
@@ -343,7 +412,7 @@ Json run(const RunConfig& cfg, Printer&& print)
     p.baseline = cfg.baseline;
     if (cfg.symmetric) p.left_camera[1] = cfg.baseline / 2;  // left at +B/2, right B to its right (-B/2)
     p.render_right = Extractor::trained_by_rl ? false : cfg.extractor == "view_synthesis";
-    ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
+    ThreadPool pool(rollout_threads(cfg, rl::NavPpo<Env, Extractor>::auxiliary));
     fs::create_directories(cfg.out);
     io::save_config(cfg, fs::path(cfg.out) / "config.json");
     print("train_navigation: " + cfg.label() + ", " + std::to_string(Extractor::feature_size) + " image features + " +

@@ -1,91 +1,93 @@
-// bench/rl/nav_step: environment steps per second of the whole navigation training loop, per extractor and preset.
+// bench/rl/nav_step: environment steps per second of the whole navigation training loop, per extractor, resolution and schedule.
 //
 // The loop is NavPpo's: render left (+ right for view synthesis) and simulate N environments, encode,
-// act, auxiliary AdamW steps every 8 frames, and every rollout the PPO epochs. Each setup runs one
-// warm-up rollout+update, then `rollouts` timed ones; steps/s = environment steps / wall time, with the
-// projected time for 1M steps (the thesis's run length). Baseline in the same run: the environments
-// alone under random actions (render + dynamics), the ceiling of any agent on this machine.
-//   nav_step_bench [threads=0] [n_envs=4] [n_steps=64] [rollouts=1] [paper=1]
+// act, the auxiliary AdamW steps (one batch of 8 per 8 frames) and every rollout the PPO epochs.
+// Each setup runs one warm-up rollout + update, then `rollouts` timed ones; steps/s = environment
+// steps / wall time, with the projected time for 1M steps, and the loop's own breakdown (NavStats::
+// times, wall time on the calling thread: env = render + dynamics, encode = features, policy = pi
+// forward + sampling + the batched V, aux = inline trainer (sync), wait = waiting for the trainer's
+// thread (async), ppo = the update's epochs, other = bookkeeping), plus the trainer's busy time.
+// The reference in the same run: the synchronous schedule (Decision 19, the loop as it was) beside
+// the asynchronous one (Decision 21); and the environments alone under random actions.
+//   nav_step_bench [threads=0] [resolution=32,64] [n_envs=4] [n_steps=128] [rollouts=2] [paper=0]
 #include "bench.hpp"
 
 #include "parallax/nets/cnn_encoder_decoder.hpp"
 #include "parallax/rl/cnn_feature_encoder.hpp"
 #include "parallax/rl/feature_extractor.hpp"
+#include "parallax/rl/ground_truth_depth.hpp"
 #include "parallax/rl/nav_ppo.hpp"
 #include "parallax/sim/nav_env.hpp"
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
 using namespace parallax;
 using rl::AuxTask;
-using Env = sim::IndoorNavEnv;
-using Img = Env::image_shape;
 
 struct Args {
-    std::size_t threads = 0, n_envs = 4, n_steps = 64, rollouts = 1;
-    bool paper = true;
+    std::size_t threads = 0, n_envs = 4, n_steps = 128, rollouts = 2;
+    std::string resolutions = "32,64";
+    bool paper = false;
 };
 
-template <class Extractor>
-void time_setup(const char* name, const char* preset, const Args& a, ThreadPool& pool, double env_only)
+template <class Env, class Extractor>
+void time_setup(const char* name, const char* preset, const char* schedule, const Args& a, std::size_t threads, double env_only)
 {
     rl::NavPpoConfig cfg;
     cfg.n_envs = a.n_envs;
     cfg.ppo.n_steps = a.n_steps;
     cfg.ppo.batch_size = 64;
     cfg.ppo.n_epochs = 10;
+    cfg.aux_schedule = schedule;
+    const bool async = std::strcmp(schedule, "async") == 0 && rl::NavPpo<Env, Extractor>::auxiliary;
+    // async: the trainer gets one thread of its own, the rollout the rest (at least one).
+    ThreadPool pool(async && threads > 1 ? threads - 1 : threads);
     auto params = sim::NavEnvParams::indoor();
     params.render_right = std::string(name) == "view_synthesis";
     auto agent = std::make_unique<rl::NavPpo<Env, Extractor>>(cfg, params, 1, 1'000'000, &pool);
-    auto once = [&] {
+    agent->rollout([](std::uint64_t) {});  // warm-up: first allocations, caches
+    agent->update();
+    rl::NavTimes sum;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t r = 0; r < a.rollouts; ++r) {
         agent->rollout([](std::uint64_t) {});
         agent->update();
-    };
-    once();  // warm-up: first allocations, caches
-    const auto t0 = std::chrono::steady_clock::now();
-    for (std::size_t r = 0; r < a.rollouts; ++r) once();
+        const auto& t = agent->stats().times;
+        sum.env += t.env, sum.encode += t.encode, sum.policy += t.policy, sum.aux += t.aux, sum.aux_wait += t.aux_wait;
+        sum.ppo += t.ppo, sum.bookkeeping += t.bookkeeping, sum.aux_busy += t.aux_busy;
+    }
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double sps = double(a.rollouts * a.n_steps * a.n_envs) / s;
-    std::printf("| %-16s | %-5s | %7zu | %9.1f | %8.2f | %8.1f h |\n", name, preset, Extractor::feature_size, sps, env_only / sps,
-                1e6 / sps / 3600);
+    const double tot = sum.total() > 0 ? sum.total() : 1;
+    auto pct = [&](double x) { return 100 * x / tot; };
+    std::printf("| %2zu | %-17s | %-5s | %-5s | %5zu | %8.1f | %7.1f h | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %6.2f | %5.1f |\n",
+                Env::image_size, name, preset, schedule, Extractor::feature_size, sps, 1e6 / sps / 3600, pct(sum.env), pct(sum.encode),
+                pct(sum.policy), pct(sum.aux), pct(sum.aux_wait), pct(sum.ppo), pct(sum.bookkeeping), sum.aux_busy / s, env_only / sps);
     std::fflush(stdout);
 }
 
-template <std::size_t Base>
-void all_extractors(const char* preset, const Args& a, ThreadPool& pool, double env_only)
+template <class Env, class Extractor>
+void both_schedules(const char* name, const char* preset, const Args& a, std::size_t threads, double env_only)
 {
-    using Net = CnnEncoderDecoder<Img, Base>;
-    time_setup<rl::CnnFeatureEncoder<Img, Base>>("none (end-to-end)", preset, a, pool, env_only);
-    time_setup<rl::AuxFeatureExtractor<Net, AuxTask::autoencoder>>("autoencoder", preset, a, pool, env_only);
-    time_setup<rl::AuxFeatureExtractor<Net, AuxTask::view_synthesis>>("view_synthesis", preset, a, pool, env_only);
-    time_setup<rl::AuxFeatureExtractor<Net, AuxTask::depth_output>>("depth_output", preset, a, pool, env_only);
-    time_setup<rl::AuxFeatureExtractor<Net, AuxTask::depth_bottleneck>>("depth_bottleneck", preset, a, pool, env_only);
+    time_setup<Env, Extractor>(name, preset, "sync", a, threads, env_only);
+    time_setup<Env, Extractor>(name, preset, "async", a, threads, env_only);
 }
 
-int main(int argc, char** argv)
+template <class Env>
+double env_only_rate(const Args& a, ThreadPool& pool)
 {
-    Args a;
-    if (argc > 1) a.threads = std::stoul(argv[1]);
-    if (argc > 2) a.n_envs = std::stoul(argv[2]);
-    if (argc > 3) a.n_steps = std::stoul(argv[3]);
-    if (argc > 4) a.rollouts = std::stoul(argv[4]);
-    if (argc > 5) a.paper = std::stoul(argv[5]) != 0;
-    ThreadPool pool(a.threads ? a.threads : default_thread_count());
-    bench::print_machine("nav_step: environment steps/s of the full training loop (env, render, policy, auxiliary and PPO updates)");
-    std::printf("# %zu threads, %zu envs x %zu steps per rollout, minibatch 64, 10 epochs, %zu timed rollout(s); CNN (Encoder-Decoder) nets, 64x64 indoor\n",
-                pool.size(), a.n_envs, a.n_steps, a.rollouts);
-
-    // Baseline: the environments alone (left and right rendered), random actions, stepped in parallel.
     std::vector<Env> envs(a.n_envs);
     for (std::size_t e = 0; e < envs.size(); ++e) envs[e].reset(e);
     Rng rng(5);
     const std::size_t steps = 200;
+    std::vector<typename Env::Action> act(envs.size());
     const auto t0 = std::chrono::steady_clock::now();
     for (std::size_t t = 0; t < steps; ++t) {
-        std::vector<Env::Action> act(envs.size());
         for (auto& x : act) x = {rng.uniform(-1.f, 3.f), rng.uniform(-2.f, 2.f), rng.uniform(-1.f, 1.f), rng.uniform(-1.f, 1.f)};
         parallel_for(&pool, envs.size(), [&](std::size_t b, std::size_t e) {
             for (std::size_t i = b; i < e; ++i) {
@@ -94,10 +96,50 @@ int main(int argc, char** argv)
             }
         });
     }
-    const double env_only = double(steps * envs.size()) / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("baseline: environments alone (render left+right, dynamics, random actions): %.0f steps/s\n\n", env_only);
-    std::printf("| extractor        | preset | features | steps/s | env-only / loop | 1M steps |\n|---|---|---|---|---|---|\n");
-    all_extractors<16>("cpu", a, pool, env_only);
-    if (a.paper) all_extractors<56>("paper", a, pool, env_only);
+    return double(steps * envs.size()) / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+template <std::size_t Size>
+void at_resolution(const Args& a, std::size_t threads)
+{
+    using Env = sim::NavEnv<sim::Terrain::indoor, Size>;
+    using Img = typename Env::image_shape;
+    ThreadPool pool(threads);
+    const double env_only = env_only_rate<Env>(a, pool);
+    std::printf("\n%zux%zu indoor: environments alone (render left+right, dynamics, random actions): %.0f steps/s\n\n", Size, Size, env_only);
+    std::printf("| px | extractor | preset | schedule | features | steps/s | 1M steps | env %% | encode %% | policy %% | aux %% | wait %% | ppo %% | "
+                "other %% | aux busy / wall | env-only / loop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    using Net = CnnEncoderDecoder<Img, 16>;
+    time_setup<Env, rl::GroundTruthDepth<Img>>("ground_truth_depth", "-", "sync", a, threads, env_only);
+    time_setup<Env, rl::CnnFeatureEncoder<Img, 16>>("none (end-to-end)", "cpu", "sync", a, threads, env_only);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::autoencoder>>("autoencoder", "cpu", a, threads, env_only);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::view_synthesis>>("view_synthesis", "cpu", a, threads, env_only);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::depth_output>>("depth_output", "cpu", a, threads, env_only);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::depth_bottleneck>>("depth_bottleneck", "cpu", a, threads, env_only);
+    if (a.paper) both_schedules<Env, rl::AuxFeatureExtractor<CnnEncoderDecoder<Img, 56>, AuxTask::view_synthesis>>("view_synthesis", "paper", a, threads, env_only);
+}
+
+int main(int argc, char** argv)
+{
+    if (argc > 1 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
+        std::printf("nav_step_bench [threads=0 (all)] [resolutions=32,64] [n_envs=4] [n_steps=128] [rollouts=2] [paper=0]\n"
+                    "Environment steps/s of the navigation training loop per extractor, sync vs async auxiliary schedule, with its breakdown.\n"
+                    "  nav_step_bench 2 32 4 128 2\n");
+        return 0;
+    }
+    Args a;
+    if (argc > 1) a.threads = std::stoul(argv[1]);
+    if (argc > 2) a.resolutions = argv[2];
+    if (argc > 3) a.n_envs = std::stoul(argv[3]);
+    if (argc > 4) a.n_steps = std::stoul(argv[4]);
+    if (argc > 5) a.rollouts = std::stoul(argv[5]);
+    if (argc > 6) a.paper = std::stoul(argv[6]) != 0;
+    const std::size_t threads = a.threads ? a.threads : default_thread_count();
+    bench::print_machine("nav_step: environment steps/s of the full training loop (env, render, policy, auxiliary and PPO updates)");
+    std::printf("# %zu threads (async: the auxiliary trainer 1 of them), %zu envs x %zu steps per rollout, minibatch 64, 10 epochs, "
+                "%zu timed rollouts after one warm-up; CNN (Encoder-Decoder) nets, indoor; load %s\n",
+                threads, a.n_envs, a.n_steps, a.rollouts, bench::load_average().c_str());
+    if (a.resolutions.find("32") != std::string::npos) at_resolution<32>(a, threads);
+    if (a.resolutions.find("64") != std::string::npos) at_resolution<64>(a, threads);
     return 0;
 }

@@ -3,10 +3,12 @@
 #include "parallax/nets/cnn_encoder_decoder.hpp"
 #include "parallax/rl/cnn_feature_encoder.hpp"
 #include "parallax/rl/feature_extractor.hpp"
+#include "parallax/rl/ground_truth_depth.hpp"
 #include "parallax/sim/nav_env.hpp"
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -18,6 +20,7 @@ using namespace parallax;
 using Env = sim::NavEnv<sim::Terrain::indoor, 16>;
 using Fx = rl::AuxFeatureExtractor<CnnEncoderDecoder<Shape<16, 16, 3>, 4>, rl::AuxTask::view_synthesis>;
 using E2e = rl::CnnFeatureEncoder<Shape<16, 16, 3>, 4>;
+using Depth = rl::GroundTruthDepth<Shape<16, 16, 3>, 2>;
 
 namespace {
 rl::NavPpoConfig small_config()
@@ -158,4 +161,113 @@ TEST_CASE("NavPpo: deterministic and masked evaluation")
     for (std::size_t k = 0; k < 3; ++k) differs |= nav[k].episode_return != a[k].episode_return;
     CHECK(differs);  // the goal's x in the body frame drives the policy's first layer
     CHECK_THROWS_AS(agent.evaluate(1, 77, {rl::NavMask::Kind::nav, 7}), parallax::Error);
+}
+
+TEST_CASE("NavPpo: the asynchronous auxiliary schedule gives the same numbers twice, and differs from the synchronous one")
+{
+    using Agent = rl::NavPpo<Env, Fx>;
+    auto run = [](const char* schedule) {
+        auto cfg = small_config();
+        cfg.aux_schedule = schedule;
+        ThreadPool pool(2);
+        Agent a(cfg, short_episodes(), 11, 72, &pool);
+        for (int k = 0; k < 2; ++k) {
+            a.rollout([](std::uint64_t) {});
+            a.update();
+        }
+        CHECK(std::isfinite(a.stats().aux_loss));
+        return Snapshot<Agent>(a);
+    };
+    const auto x = run("async"), y = run("async"), z = run("sync");
+    CHECK(x.tensors == y.tensors);
+    CHECK(x.state == y.state);
+    CHECK(x.tensors != z.tensors);  // the policy saw staler features, so it acted differently
+    auto bad = small_config();
+    bad.aux_schedule = "sometimes";
+    CHECK_THROWS_AS(Agent(bad, short_episodes(), 11, 72), parallax::Error);
+}
+
+TEST_CASE("NavPpo: the ground-truth-depth agent observes the left frame's min-pooled depth")
+{
+    using Agent = rl::NavPpo<Env, Depth>;
+    static_assert(Agent::privileged && !Agent::auxiliary && Agent::feature_size == 64);
+    Agent agent(small_config(), short_episodes(), 13, 24);
+    // Written out by hand: the nearest depth in each 2x2 block of env 0's first frame, over 30 m, capped at 1.
+    const auto& d = agent.env(0).left_frame().depth;
+    std::vector<float> want(64);
+    for (std::size_t by = 0; by < 8; ++by)
+        for (std::size_t bx = 0; bx < 8; ++bx) {
+            float m = 30.f;
+            for (std::size_t y = 2 * by; y < 2 * by + 2; ++y)
+                for (std::size_t x = 2 * bx; x < 2 * bx + 2; ++x) m = std::min(m, d[y * 16 + x]);
+            want[by * 8 + bx] = m / 30.f;
+        }
+    agent.rollout([](std::uint64_t) {});
+    const float* obs = agent.buffer().observations.data();  // step 0, env 0
+    for (std::size_t k = 0; k < 64; ++k) CHECK(obs[k] == doctest::Approx(want[k]));
+    agent.update();
+    CHECK(std::isfinite(agent.stats().policy_loss));
+    CHECK(std::isnan(agent.stats().aux_loss));  // nothing auxiliary is trained
+}
+
+TEST_CASE("NavPpo: reward scaling divides by the running std of the discounted return and survives a resume")
+{
+    using Agent = rl::NavPpo<Env, Depth>;
+    auto cfg = small_config();
+    Agent raw(cfg, short_episodes(), 17, 48);
+    cfg.ppo.normalize_rewards = true;
+    Agent scaled(cfg, short_episodes(), 17, 48);
+    raw.rollout([](std::uint64_t) {});
+    scaled.rollout([](std::uint64_t) {});
+    // Same actions in the first rollout (same seed, same policy): recompute the scaling by hand.
+    const auto& r = raw.buffer().rewards;
+    const auto& s = scaled.buffer().rewards;
+    std::vector<double> disc(2, 0.0);
+    double count = 0, mean = 0, m2 = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+        const std::size_t e = i % 2;
+        disc[e] = 0.99 * disc[e] + r[i];
+        count += 1;
+        const double delta = disc[e] - mean;
+        mean += delta / count;
+        m2 += delta * (disc[e] - mean);
+        if (raw.buffer().done[i]) disc[e] = 0;
+        const double var = count > 1 ? m2 / count : 1.0;
+        if (raw.buffer().done[i]) continue;  // a truncated step also carries gamma * V(final): compare the others
+        CHECK(s[i] == doctest::Approx(std::clamp(r[i] / std::sqrt(var + 1e-8), -10.0, 10.0)).epsilon(1e-5));
+    }
+    scaled.update();
+    const Snapshot<Agent> snap(scaled);
+    Agent resumed(cfg, short_episodes(), 17, 48);
+    snap.restore(resumed);
+    scaled.rollout([](std::uint64_t) {});
+    resumed.rollout([](std::uint64_t) {});
+    CHECK(scaled.buffer().rewards == resumed.buffer().rewards);
+}
+
+TEST_CASE("NavPpo: observation normalisation maps the collected observations to zero mean and survives a resume")
+{
+    using Agent = rl::NavPpo<Env, Depth>;
+    auto cfg = small_config();
+    cfg.ppo.normalize_observations = true;
+    Agent a(cfg, short_episodes(), 19, 48);
+    a.rollout([](std::uint64_t) {});
+    // The statistics move with every batch, but the first batch (2 environments at spawn, after the
+    // prior's weight of 1e-4) maps each dimension's two values symmetrically about 0, at most 1 away.
+    const float* o = a.buffer().observations.data();
+    const std::size_t dim = Agent::observation_dim;
+    std::size_t differing = 0;
+    for (std::size_t k = 0; k < dim; ++k) {
+        CHECK(std::abs(o[k] + o[dim + k]) < 0.05f);
+        CHECK(std::abs(o[k]) <= 1.0001f);
+        differing += std::abs(o[k]) > 0.9f;
+    }
+    CHECK(differing > 0);
+    a.update();
+    const Snapshot<Agent> snap(a);
+    Agent b(cfg, short_episodes(), 19, 48);
+    snap.restore(b);
+    a.rollout([](std::uint64_t) {});
+    b.rollout([](std::uint64_t) {});
+    CHECK(a.buffer().observations == b.buffer().observations);
 }

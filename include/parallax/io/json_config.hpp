@@ -285,6 +285,13 @@ void apply_json(Cfg& cfg, const Json& j, std::string_view source)
     detail::read_value(j, cfg, "", source);
 }
 
+// A whole JSON document from a file (a run's results, a manifest), errors naming the file.
+inline Json read_json(const std::filesystem::path& path)
+{
+    const auto bytes = read_file(path, std::uint64_t{1} << 28);
+    return detail::parse_json(std::string_view(bytes.data(), bytes.size()), path.string());
+}
+
 template <ConfigStruct Cfg>
 void apply_json_text(Cfg& cfg, std::string_view text, std::string_view source)
 {
@@ -344,7 +351,8 @@ struct CommandLine {
     bool help = false;                    // "--help" or "-h" was given: print to_json(cfg).dump(2) and stop
 };
 
-// Parses argv[1..]: "--config FILE" (applied first, wherever it appears), then "--key=value",
+// Parses argv[1..]: "--config FILE" (applied first, wherever it appears), then "--key=value" (a '-'
+// in a key reads as '_'),
 // "--key value" and, for booleans, "--key" alone or "--key true|false", in order. Keys are checked against the schema;
 // "config" is therefore reserved: a config struct must not have a top-level field of that name.
 template <ConfigStruct Cfg>
@@ -371,6 +379,7 @@ CommandLine apply_command_line(Cfg& cfg, int argc, const char* const* argv)
         const std::string_view body = a.substr(2);
         const auto eq = body.find('=');
         std::string key(body.substr(0, eq));
+        std::replace(key.begin(), key.end(), '-', '_');  // --time-budget is --time_budget, as most command lines accept
         std::string value;
         if (eq != std::string_view::npos) {
             value = std::string(body.substr(eq + 1));

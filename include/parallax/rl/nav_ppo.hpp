@@ -1,11 +1,15 @@
 // parallax/rl/nav_ppo.hpp: PPO for vision-based navigation on [image features, nav vector] (SPEC §4, Decisions 15-20).
 //
-// N NavEnvs are stepped in parallel; each step the extractor encodes the left images, the Gaussian
-// policy and the value MLP (ActorCritic<feature_size + nav_dim, 4>) act on [features, nav / bounds],
-// and an auxiliary extractor takes its AdamW steps on the frames (rl/aux_trainer.hpp). Buffer choice:
-// auxiliary extractors are detached, so the buffer stores the features computed at collection time
-// (what the policy saw; memory n_steps * n_envs * feature_size floats). The end-to-end encoder is
-// trained by the PPO loss, so its buffer stores the images (RGB8) and re-encodes each minibatch.
+// N NavEnvs are stepped in parallel; each step the extractor encodes the left images (the privileged
+// GroundTruthDepth reads the frames' depth instead), the Gaussian policy (ActorCritic<feature_size +
+// nav_dim, 4>) acts on [features, nav / bounds], and an auxiliary extractor's trainer takes its AdamW
+// steps on the frames, inline or on its own thread (rl/aux_schedule.hpp). Buffer choice: auxiliary
+// extractors are detached, so the buffer stores the features computed at collection time (what the
+// policy saw; memory n_steps * n_envs * feature_size floats). The end-to-end encoder is trained by
+// the PPO loss, so its buffer stores the images (RGB8) and re-encodes each minibatch. As SB3's
+// VecNormalize, observations [features, nav] can be normalised by running statistics updated on the
+// collected batches (ppo.normalize_observations; evaluation uses them frozen) and rewards divided by
+// the running std of the discounted return (ppo.normalize_rewards).
 //   parallax::rl::NavPpo<IndoorNavEnv, Extractor> agent(cfg, env_params, seed, total_steps, &pool);
 //   agent.rollout(on_step); agent.update();   auto eps = agent.evaluate(10, eval_seed);
 #pragma once
@@ -17,13 +21,16 @@
 #include "parallax/optim/adamw.hpp"
 #include "parallax/optim/clip.hpp"
 #include "parallax/rl/actor_critic.hpp"
+#include "parallax/rl/aux_schedule.hpp"
 #include "parallax/rl/aux_trainer.hpp"
 #include "parallax/rl/ppo.hpp"
 #include "parallax/rl/ppo_loss.hpp"
 #include "parallax/rl/rollout_buffer.hpp"
+#include "parallax/rl/running_norm.hpp"
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -31,6 +38,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <numeric>
 #include <optional>
 #include <span>
@@ -43,6 +51,8 @@ struct NavPpoConfig {
     PpoConfig ppo;               // Decision 18 (SB3 defaults, AdamW)
     std::size_t n_envs = 1;
     AuxTrainerConfig aux;        // Decision 19
+    std::string aux_schedule = "async";  // sync (the reference: inline) | async (own thread, weights swapped after each update; Decision 21)
+    std::size_t aux_threads = 1;         // async: the trainer's thread pool
     bool scale_nav = true;       // nav / observation bounds (Decision 15), so every input is O(1)
 
     template <class V>
@@ -51,6 +61,8 @@ struct NavPpoConfig {
         v("ppo", ppo);
         v("n_envs", n_envs);
         v("aux", aux);
+        v("aux_schedule", aux_schedule);
+        v("aux_threads", aux_threads);
         v("scale_nav", scale_nav);
     }
 };
@@ -65,12 +77,20 @@ struct NavEpisode {
     std::vector<std::array<float, 3>> path;  // positions (world, m), evaluation only
 };
 
+// Wall seconds of the last rollout + update by component, as measured on the calling thread; aux_busy
+// is the trainer's own time (on its thread when async, where only aux_wait holds the caller up).
+struct NavTimes {
+    double env = 0, encode = 0, policy = 0, aux = 0, aux_wait = 0, ppo = 0, bookkeeping = 0, aux_busy = 0;
+    double total() const noexcept { return env + encode + policy + aux + aux_wait + ppo + bookkeeping; }
+};
+
 struct NavStats {
     std::uint64_t steps = 0, updates = 0;
     std::size_t episodes = 0;  // finished in the last rollout
     double mean_return = NAN, mean_progress = NAN, success_rate = NAN;
     double aux_loss = NAN;     // mean auxiliary loss over the last rollout
     double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0, grad_norm = 0;
+    NavTimes times;
 };
 
 // Masked evaluation (Tables IV and VIII): the image features, or one navigation feature, replaced by
@@ -86,11 +106,14 @@ public:
     static constexpr std::size_t feature_size = Extractor::feature_size, nav_dim = Env::nav_dim;
     static constexpr std::size_t observation_dim = feature_size + nav_dim, action_dim = Env::action_dim;
     static constexpr bool end_to_end = Extractor::trained_by_rl;
+    static constexpr bool privileged = requires { requires Extractor::uses_depth; };  // fed the simulator's depth
+    static constexpr bool auxiliary = !end_to_end && !privileged;
     using image_shape = typename Env::image_shape;
     using Net = ActorCritic<observation_dim, action_dim, 64, float>;
     using ObsShape = Shape<observation_dim>;
     using Action = typename Env::Action;
     static constexpr std::size_t image_bytes = image_shape::size;
+    static constexpr std::size_t pixels = image_shape::dim(0) * image_shape::dim(1);
     static_assert(std::is_same_v<image_shape, typename Extractor::image_shape>,
                   "parallax::rl::NavPpo: the extractor's image shape must equal the environment's camera image");
     static_assert(action_dim == 4, "parallax::rl::NavPpo: the navigation action is (vx, vy, vz, w_z)");
@@ -101,6 +124,7 @@ public:
     {
         PARALLAX_ASSERT(cfg.n_envs > 0 && cfg.ppo.n_steps > 0 && cfg.ppo.batch_size > 0 && cfg.ppo.n_epochs > 0,
                         "parallax::rl::NavPpo: n_envs, n_steps, batch_size and n_epochs must be > 0");
+        PARALLAX_ASSERT(cfg.aux_schedule == "sync" || cfg.aux_schedule == "async", "parallax::rl::NavPpo: aux_schedule must be sync or async");
         Rng init_net = rng_.split(0).split(0), init_fx = rng_.split(0).split(1);
         net_.init(init_net, cfg.ppo.log_std_init);
         fx_.init(init_fx);
@@ -108,13 +132,18 @@ public:
         if constexpr (end_to_end) params_.add(fx_, "extractor");
         opt_.emplace(params_, optim::AdamWOptions{.lr = cfg.ppo.learning_rate, .eps = cfg.ppo.adam_eps, .weight_decay = cfg.ppo.weight_decay},
                      std::vector<optim::ParamGroup>{}, pool);
-        if constexpr (!end_to_end) aux_.emplace(fx_, cfg.aux, std::max<std::uint64_t>(1, total_steps / cfg.aux.every), rng_.split(4).key(), pool);
+        if constexpr (auxiliary)
+            aux_.emplace(fx_, cfg.aux, std::max<std::uint64_t>(1, total_steps / cfg.aux.every), rng_.split(4).key(), cfg.aux_schedule == "async",
+                         cfg.aux_threads, pool);
         const std::size_t n = cfg.n_envs;
         envs_.reserve(n);
         for (std::size_t e = 0; e < n; ++e) envs_.emplace_back(env_params_);
         episode_.assign(n, 0);
         episode_return_.assign(n, 0.0);
+        discounted_.assign(n, 0.0);
+        if (cfg.ppo.normalize_observations) obs_norm_ = std::make_unique<RunningNorm<observation_dim>>();
         actions_log_.assign(n, {});
+        act_.resize(n);
         buffer_.resize(cfg.ppo.n_steps, n);
         if constexpr (end_to_end) images_.assign(buffer_.size() * image_bytes, 0);
         feature_range_[0].assign(feature_size, std::numeric_limits<float>::infinity());
@@ -129,56 +158,71 @@ public:
     std::uint64_t steps() const noexcept { return counters_[0]; }
     std::size_t steps_per_rollout() const noexcept { return cfg_.ppo.n_steps * cfg_.n_envs; }
     Env& env(std::size_t i) { return envs_[i]; }
+    const RolloutBuffer<observation_dim, action_dim>& buffer() const noexcept { return buffer_; }  // the last rollout
 
     // One rollout of n_steps vector steps; on_step(steps so far) after each (for progress bars).
     template <class OnStep>
     void rollout(OnStep&& on_step)
     {
+        using Clock = std::chrono::steady_clock;
+        auto lap = [](Clock::time_point& t) {
+            const auto now = Clock::now();
+            const double s = std::chrono::duration<double>(now - t).count();
+            t = now;
+            return s;
+        };
         const std::size_t n = envs_.size();
         Context eval{Mode::eval, pool_};
-        std::vector<NavEpisode> finished;
-        std::vector<std::size_t> truncated;
-        std::vector<float> final_values(n, 0.f);
-        for (std::size_t t = 0; t < cfg_.ppo.n_steps; ++t) {
-            observe(eval);  // x_ (n, ObsDim), images_now_
+        stats_.times = {};
+        NavTimes& tm = stats_.times;
+        auto t = Clock::now();
+        if constexpr (auxiliary) aux_->begin(buffer_.size());
+        tm.aux_wait += lap(t);
+        finished_.clear();
+        for (std::size_t step = 0; step < cfg_.ppo.n_steps; ++step) {
+            observe(eval);  // x_ (n, ObsDim)
+            tm.encode += lap(t);
             net_.pi.forward(x_, mean_, pi_cache_, eval);
-            net_.vf.forward(x_, value_, vf_cache_, eval);
             Rng step_rng = rng_.split(1).split(counters_[0] / n);
-            std::vector<Action> act(n);
             for (std::size_t e = 0; e < n; ++e) {
-                const std::size_t i = t * n + e;
+                const std::size_t i = step * n + e;
                 Rng noise = step_rng.split(e);
                 float* stored = buffer_.actions.data() + i * action_dim;
                 for (std::size_t k = 0; k < action_dim; ++k) {
                     stored[k] = mean_(e, k) + std::exp(net_.log_std.value[k]) * noise.normal();
-                    act[e][k] = std::clamp(stored[k], Env::action_space.low[k], Env::action_space.high[k]);
+                    act_[e][k] = std::clamp(stored[k], Env::action_space.low[k], Env::action_space.high[k]);
                 }
                 std::copy_n(x_.sample(e), observation_dim, buffer_.observations.data() + i * observation_dim);
-                if constexpr (end_to_end) std::copy_n(envs_[e].left_frame().rgb.data(), image_bytes, images_.data() + i * image_bytes);
                 buffer_.log_probs[i] = float(gaussian_log_prob<action_dim>(stored, mean_.sample(e), net_.log_std.data()));
-                buffer_.values[i] = value_[e];
-                if constexpr (!end_to_end) {
+            }
+            tm.policy += lap(t);
+            if constexpr (end_to_end)
+                for (std::size_t e = 0; e < n; ++e)
+                    std::copy_n(envs_[e].left_frame().rgb.data(), image_bytes, images_.data() + (step * n + e) * image_bytes);
+            if constexpr (auxiliary) {
+                for (std::size_t e = 0; e < n; ++e) {
                     const auto& l = envs_[e].left_frame();
-                    const bool right = env_params_.render_right;
-                    aux_->add(l.rgb.data(), right ? envs_[e].right_frame().rgb.data() : nullptr, l.depth.data());
-                    aux_->step();
+                    aux_->add(l.rgb.data(), env_params_.render_right ? envs_[e].right_frame().rgb.data() : nullptr, l.depth.data());
                 }
+                tm.aux += lap(t);
             }
             parallel_for(pool_, n, [&](std::size_t b, std::size_t end) {
-                for (std::size_t e = b; e < end; ++e) envs_[e].step(act[e]);
+                for (std::size_t e = b; e < end; ++e) envs_[e].step(act_[e]);
             });
-            truncated.clear();
+            tm.env += lap(t);
+            truncated_.clear();
             for (std::size_t e = 0; e < n; ++e) {
                 const auto& r = envs_[e].last();
-                actions_log_[e].insert(actions_log_[e].end(), act[e].begin(), act[e].end());
+                actions_log_[e].insert(actions_log_[e].end(), act_[e].begin(), act_[e].end());
                 episode_return_[e] += r.reward;
-                buffer_.rewards[t * n + e] = r.reward;
-                buffer_.done[t * n + e] = r.terminated || r.truncated;
-                if (r.truncated && !r.terminated) truncated.push_back(e);
+                buffer_.rewards[step * n + e] = scale_reward(e, r.reward, r.terminated || r.truncated);
+                buffer_.done[step * n + e] = r.terminated || r.truncated;
+                if (r.truncated && !r.terminated) truncated_.push_back(e);
             }
-            if (!truncated.empty()) {  // bootstrap the time limit with V(final observation), as SB3
-                bootstrap_values(truncated, final_values, eval);
-                for (std::size_t e : truncated) buffer_.rewards[t * n + e] += float(cfg_.ppo.gamma * final_values[e]);
+            if (!truncated_.empty()) {  // bootstrap the time limit with V(final observation), as SB3
+                bootstrap_values(truncated_, eval);
+                for (std::size_t j = 0; j < truncated_.size(); ++j)
+                    buffer_.rewards[step * n + truncated_[j]] += float(cfg_.ppo.gamma * bootstrap_[j]);
             }
             for (std::size_t e = 0; e < n; ++e) {
                 const auto& r = envs_[e].last();
@@ -189,35 +233,43 @@ public:
                 ep.success = r.info.success;
                 ep.collision = r.info.collision;
                 ep.steps = r.info.steps;
-                finished.push_back(std::move(ep));
+                finished_.push_back(std::move(ep));
                 episode_return_[e] = 0;
                 actions_log_[e].clear();
                 envs_[e].reset(episode_rng(e, ++episode_[e]));
             }
             counters_[0] += n;
             on_step(counters_[0]);
+            tm.bookkeeping += lap(t);
         }
-        observe(eval);
+        // The value net does not change during the rollout: V of every stored observation in one
+        // batched forward (the same numbers as step by step), then V after the last step for GAE.
+        auto all_x = Tensor<ObsShape>::view(buffer_.observations.data(), buffer_.size());
+        auto all_values = Tensor<Shape<1>>::view(buffer_.values.data(), buffer_.size());
+        net_.vf.forward(all_x, all_values, vf_cache_, eval);
+        tm.policy += lap(t);
+        observe(eval, false);
+        tm.encode += lap(t);
         net_.vf.forward(x_, value_, vf_cache_, eval);
         buffer_.compute_gae(value_.data(), cfg_.ppo.gamma, cfg_.ppo.gae_lambda);
         stats_.steps = counters_[0];
-        stats_.episodes = finished.size();
+        stats_.episodes = finished_.size();
         stats_.mean_return = stats_.mean_progress = stats_.success_rate = NAN;
-        if (!finished.empty()) {
+        if (!finished_.empty()) {
             double r = 0, p = 0, s = 0;
-            for (const auto& ep : finished) r += ep.episode_return, p += ep.progress, s += ep.success ? 1 : 0;
-            const double m = double(finished.size());
+            for (const auto& ep : finished_) r += ep.episode_return, p += ep.progress, s += ep.success ? 1 : 0;
+            const double m = double(finished_.size());
             stats_.mean_return = r / m, stats_.mean_progress = p / m, stats_.success_rate = s / m;
         }
-        if constexpr (!end_to_end) stats_.aux_loss = aux_->take_mean_loss();
-        last_finished_ = std::move(finished);
+        tm.bookkeeping += lap(t);
     }
     // Episodes that ended during the last rollout.
-    const std::vector<NavEpisode>& finished_episodes() const noexcept { return last_finished_; }
+    const std::vector<NavEpisode>& finished_episodes() const noexcept { return finished_; }
 
-    // PPO epochs over the rollout just collected.
+    // PPO epochs over the rollout just collected; then (async) the auxiliary trainer's weights reach the policy.
     void update()
     {
+        const auto t0 = std::chrono::steady_clock::now();
         const std::size_t n = buffer_.size(), mb = std::min(cfg_.ppo.batch_size, n);
         if (cfg_.ppo.linear_lr_decay) opt_->set_lr(cfg_.ppo.learning_rate * std::max(0.0, 1.0 - double(counters_[0]) / double(lr_horizon_)));
         std::vector<std::size_t> order(n);
@@ -282,6 +334,15 @@ public:
         stats_.clip_fraction = clip_sum / nb;
         stats_.grad_norm = norm_sum / nb;
         stats_.entropy = net_.entropy();
+        const auto t1 = std::chrono::steady_clock::now();
+        stats_.times.ppo += std::chrono::duration<double>(t1 - t0).count();
+        if constexpr (auxiliary) {
+            aux_->finish();
+            stats_.aux_loss = aux_->take_mean_loss();
+            const auto [busy, wait] = aux_->take_times();
+            stats_.times.aux_busy = busy;
+            stats_.times.aux_wait += wait;
+        }
     }
 
     // For SB3's linear learning-rate decay: the run's length in environment steps.
@@ -305,7 +366,6 @@ public:
         if (record_paths)
             for (std::size_t k = 0; k < episodes; ++k) out[k].path.push_back(position(envs[k]));
         Context eval{Mode::eval, pool_};
-        Tensor<image_shape> images;
         std::vector<float> feats;
         Tensor<ObsShape> x;
         Tensor<Shape<action_dim>> mean;
@@ -314,10 +374,8 @@ public:
         std::uint64_t t = 0;
         while (!active.empty()) {
             const std::size_t m = active.size();
-            images.resize(m);
-            for (std::size_t j = 0; j < m; ++j) std::copy_n(envs[active[j]].observation().image.data(), image_shape::size, images.sample(j));
             feats.resize(m * feature_size);
-            encode(images, feats.data(), eval);
+            encode(envs, active, feats.data(), eval);
             x.resize(m);
             for (std::size_t j = 0; j < m; ++j) {
                 Rng r = mask_rng.split(t).split(active[j]);
@@ -330,6 +388,7 @@ public:
                 }
                 assemble(feats.data() + j * feature_size, nav.data(), x.sample(j));
             }
+            if (cfg_.ppo.normalize_observations) obs_norm_->normalize(x.data(), x.data(), m);
             net_.pi.forward(x, mean, cache, eval);
             parallel_for(pool_, m, [&](std::size_t b, std::size_t e) {
                 for (std::size_t j = b; j < e; ++j) {
@@ -370,16 +429,24 @@ public:
     {
         fx_.visit_buffers(prefixed("extractor", f));
     }
-    // Fixed-size state: both optimizers, counters, per-env episode indices and returns, feature ranges.
+    // Fixed-size state: both optimizers, counters, per-env episode indices, returns and discounted
+    // returns, the reward scaler, feature ranges. Call between update() and the next rollout().
     template <class F>
     void visit_state(F&& f)
     {
         opt_->visit_state([&](std::string_view name, auto s) { f(std::string_view("ppo_optimizer." + std::string(name)), s); });
-        if constexpr (!end_to_end)
+        if constexpr (auxiliary)
             aux_->visit_state([&](std::string_view name, auto s) { f(std::string_view("aux." + std::string(name)), s); });
         f(std::string_view("counters"), std::span<std::uint64_t>(counters_));
         f(std::string_view("episode_index"), std::span<std::uint64_t>(episode_));
         f(std::string_view("episode_return"), std::span<double>(episode_return_));
+        f(std::string_view("discounted_return"), std::span<double>(discounted_));
+        f(std::string_view("return_norm"), std::span<double>(return_norm_));
+        if (cfg_.ppo.normalize_observations) {
+            f(std::string_view("observation_norm.mean"), std::span<double>(obs_norm_->mean));
+            f(std::string_view("observation_norm.var"), std::span<double>(obs_norm_->var));
+            f(std::string_view("observation_norm.count"), std::span<double>(&obs_norm_->count, 1));
+        }
         f(std::string_view("feature_min"), std::span<float>(feature_range_[0]));
         f(std::string_view("feature_max"), std::span<float>(feature_range_[1]));
     }
@@ -415,6 +482,7 @@ public:
                 }
             }
         });
+        if constexpr (auxiliary) aux_->after_load();
         stats_.steps = counters_[0];
         stats_.updates = counters_[1];
     }
@@ -428,13 +496,23 @@ private:
         return {float(p.x()), float(p.y()), float(p.z())};
     }
 
-    void encode(const Tensor<image_shape>& images, float* feats, Context& ctx)
+    // Inference-mode features of envs[which[j]]'s current observations: (which.size(), feature_size).
+    void encode(const std::vector<Env>& envs, const std::vector<std::size_t>& which, float* feats, Context& ctx)
     {
-        if constexpr (end_to_end) {
-            Context eval{Mode::eval, ctx.pool};
-            fx_.forward(images, feats, eval);
+        const std::size_t m = which.size();
+        if constexpr (privileged) {
+            depth_now_.resize(m * pixels);
+            for (std::size_t j = 0; j < m; ++j) std::copy_n(envs[which[j]].left_frame().depth.data(), pixels, depth_now_.data() + j * pixels);
+            fx_.features_from_depth(depth_now_.data(), m, feats);
         } else {
-            fx_.features(images, feats, ctx);
+            images_now_.resize(m);
+            for (std::size_t j = 0; j < m; ++j) std::copy_n(envs[which[j]].observation().image.data(), image_shape::size, images_now_.sample(j));
+            if constexpr (end_to_end) {
+                Context eval{Mode::eval, ctx.pool};
+                fx_.forward(images_now_, feats, eval);
+            } else {
+                fx_.features(images_now_, feats, ctx);
+            }
         }
     }
 
@@ -451,14 +529,17 @@ private:
         return lo <= hi ? r.uniform(lo, hi) : 0.f;  // never observed: 0
     }
 
-    // x_ from every environment's current observation; also tracks the features' observed range.
-    void observe(Context& ctx)
+    // x_ from every environment's current observation; also tracks the features' observed range and
+    // (update_norm) folds the batch into the observation statistics.
+    void observe(Context& ctx, bool update_norm = true)
     {
         const std::size_t n = envs_.size();
-        images_now_.resize(n);
-        for (std::size_t e = 0; e < n; ++e) std::copy_n(envs_[e].observation().image.data(), image_shape::size, images_now_.sample(e));
+        if (all_.size() != n) {
+            all_.resize(n);
+            std::iota(all_.begin(), all_.end(), std::size_t{0});
+        }
         feats_.resize(n * feature_size);
-        encode(images_now_, feats_.data(), ctx);
+        encode(envs_, all_, feats_.data(), ctx);
         x_.resize(n);
         for (std::size_t e = 0; e < n; ++e) {
             const float* f = feats_.data() + e * feature_size;
@@ -468,22 +549,39 @@ private:
             }
             assemble(f, envs_[e].observation().nav.data(), x_.sample(e));
         }
+        if (cfg_.ppo.normalize_observations) {
+            if (update_norm) obs_norm_->update(x_.data(), n);
+            obs_norm_->normalize(x_.data(), x_.data(), n);
+        }
     }
 
-    void bootstrap_values(const std::vector<std::size_t>& which, std::vector<float>& values, Context& ctx)
+    // bootstrap_[j] = V(the final observation of envs_[which[j]]).
+    void bootstrap_values(const std::vector<std::size_t>& which, Context& ctx)
     {
-        Tensor<image_shape> images(which.size());
+        bootstrap_feats_.resize(which.size() * feature_size);
+        encode(envs_, which, bootstrap_feats_.data(), ctx);
+        bootstrap_x_.resize(which.size());
         for (std::size_t j = 0; j < which.size(); ++j)
-            std::copy_n(envs_[which[j]].observation().image.data(), image_shape::size, images.sample(j));
-        std::vector<float> feats(which.size() * feature_size);
-        encode(images, feats.data(), ctx);
-        Tensor<ObsShape> x(which.size());
-        for (std::size_t j = 0; j < which.size(); ++j)
-            assemble(feats.data() + j * feature_size, envs_[which[j]].observation().nav.data(), x.sample(j));
-        Tensor<Shape<1>> v;
-        typename Net::ValueNet::Cache cache;
-        net_.vf.forward(x, v, cache, ctx);
-        for (std::size_t j = 0; j < which.size(); ++j) values[which[j]] = v[j];
+            assemble(bootstrap_feats_.data() + j * feature_size, envs_[which[j]].observation().nav.data(), bootstrap_x_.sample(j));
+        if (cfg_.ppo.normalize_observations) obs_norm_->normalize(bootstrap_x_.data(), bootstrap_x_.data(), which.size());
+        net_.vf.forward(bootstrap_x_, bootstrap_, bootstrap_cache_, ctx);
+    }
+
+    // VecNormalize(norm_reward=True): the reward divided by the running std of each environment's
+    // discounted return (not centred, so its sign survives), clipped to +-reward_clip; the return
+    // restarts where an episode ended. Off: the raw reward. return_norm_ = (count, mean, M2).
+    float scale_reward(std::size_t e, float reward, bool done)
+    {
+        if (!cfg_.ppo.normalize_rewards) return reward;
+        discounted_[e] = cfg_.ppo.gamma * discounted_[e] + reward;
+        auto& [count, mean, m2] = return_norm_;
+        count += 1;  // Welford, one return at a time (SB3 folds in one batch of envs per step: same limit)
+        const double d = discounted_[e] - mean;
+        mean += d / count;
+        m2 += d * (discounted_[e] - mean);
+        if (done) discounted_[e] = 0;
+        const double var = count > 1 ? m2 / count : 1.0;
+        return float(std::clamp(double(reward) / std::sqrt(var + 1e-8), -cfg_.ppo.reward_clip, cfg_.ppo.reward_clip));
     }
 
     NavPpoConfig cfg_;
@@ -495,10 +593,13 @@ private:
     Extractor fx_;
     optim::ParamList<float> params_;
     std::optional<optim::AdamW<float>> opt_;
-    std::optional<AuxTrainer<Extractor>> aux_;
+    std::optional<AuxSchedule<Extractor>> aux_;
     std::vector<Env> envs_;
     std::vector<std::uint64_t> episode_;        // (envs) episodes begun, minus 1
     std::vector<double> episode_return_;        // (envs)
+    std::vector<double> discounted_;            // (envs) discounted returns, for normalize_rewards
+    std::array<double, 3> return_norm_{};       // their count, mean, M2
+    std::unique_ptr<RunningNorm<observation_dim>> obs_norm_;  // normalize_observations (on the heap: 2 x observation_dim doubles)
     std::vector<std::vector<float>> actions_log_;  // (envs) actions since the episode began, for replay
     RolloutBuffer<observation_dim, action_dim> buffer_;
     std::vector<std::uint8_t> images_;          // (steps, envs, H, W, 3), end-to-end only
@@ -506,14 +607,17 @@ private:
     std::array<std::uint64_t, 2> counters_{};   // environment steps, updates
     std::uint64_t lr_horizon_ = 1;
     NavStats stats_;
-    std::vector<NavEpisode> last_finished_;
+    // Scratch, sized once: nothing in the step loop allocates after the first rollout.
+    std::vector<NavEpisode> finished_;
+    std::vector<Action> act_;
+    std::vector<std::size_t> all_, truncated_;
     Tensor<image_shape> images_now_;
-    std::vector<float> feats_;
-    Tensor<ObsShape> x_;
+    std::vector<float> depth_now_, feats_, bootstrap_feats_;
+    Tensor<ObsShape> x_, bootstrap_x_;
     Tensor<Shape<action_dim>> mean_;
-    Tensor<Shape<1>> value_;
+    Tensor<Shape<1>> value_, bootstrap_;
     typename Net::PolicyNet::Cache pi_cache_;
-    typename Net::ValueNet::Cache vf_cache_;
+    typename Net::ValueNet::Cache vf_cache_, bootstrap_cache_;
 };
 
 }  // namespace parallax::rl
