@@ -6,7 +6,8 @@
 #   bash scripts/install_deps.sh --bench   # also the bench baselines and reference scripts (OpenBLAS, OpenCV, PyTorch)
 set -euo pipefail
 
-packages=(libeigen3-dev libxsimd-dev doctest-dev libstb-dev nlohmann-json3-dev
+# fonts-dejavu-core: the text of the PNG figures (io/plot.hpp; without it they are drawn without text).
+packages=(libeigen3-dev libxsimd-dev doctest-dev libstb-dev nlohmann-json3-dev fonts-dejavu-core
           cmake meson ninja-build g++ clang pkg-config python3)
 bench_packages=(libopenblas-dev libopencv-dev python3-torch python3-numpy python3-skimage)
 
