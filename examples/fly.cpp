@@ -4,11 +4,15 @@
 // body radius and a margin) gives waypoints; a waypoint follower turns them into the environment's
 // actions (heading-frame velocity toward the next waypoint, yaw rate toward the direction of
 // travel). Writes <out>/top_view.png (walls, obstacles, the flown path, start, goal and the success
-// region) and <out>/onboard.png (left frames over right frames, one column every `frame_every` steps).
+// region) and <out>/onboard.png (left frames over right frames, one column every `frame_every` steps),
+// each also as .svg.
 //   fly                                    # indoor training map, seed 1, into ./fly_out
 //   fly --outdoor --seed=4 --out=/tmp/fly  # outdoor map
+#include "cli.hpp"
+
+#include "parallax/io/image_grid.hpp"
 #include "parallax/io/json_config.hpp"
-#include "parallax/io/png.hpp"
+#include "parallax/io/plot.hpp"
 #include "parallax/sim/collision.hpp"
 #include "parallax/sim/nav_env.hpp"
 
@@ -113,47 +117,6 @@ std::vector<Eigen::Vector2d> plan(const render::World& w, const Eigen::Vector3d&
     return waypoints;
 }
 
-struct Canvas {
-    io::Image8 img;
-    double x0, y1, scale;  // world x0 at the left edge, y1 at the top (y left = up in the picture)
-    Canvas(const render::Bounds& b, double s)
-        : x0(std::max<double>(b.x_min, -8.0) - 1.0), y1(b.y_max + 1.0), scale(s)
-    {
-        const double x1 = std::min<double>(b.x_max, 45.0) + 1.0, y0 = b.y_min - 1.0;
-        img.width = std::size_t((x1 - x0) * s);
-        img.height = std::size_t((y1 - y0) * s);
-        img.channels = 3;
-        img.pixels.assign(img.width * img.height * 3, 235);
-    }
-    void put(int px, int py, std::array<std::uint8_t, 3> c)
-    {
-        if (px < 0 || py < 0 || px >= int(img.width) || py >= int(img.height)) return;
-        for (int k = 0; k < 3; ++k) img.at(std::size_t(py), std::size_t(px), std::size_t(k)) = c[std::size_t(k)];
-    }
-    std::pair<double, double> to_px(double x, double y) const { return {(x - x0) * scale, (y1 - y) * scale}; }
-    void disc(double x, double y, double r, std::array<std::uint8_t, 3> c, bool ring = false)
-    {
-        const auto [cx, cy] = to_px(x, y);
-        const double rp = r * scale;
-        for (int py = int(cy - rp) - 1; py <= int(cy + rp) + 1; ++py)
-            for (int px = int(cx - rp) - 1; px <= int(cx + rp) + 1; ++px) {
-                const double d = std::hypot(px - cx, py - cy);
-                if (ring ? std::abs(d - rp) < 0.8 : d <= rp) put(px, py, c);
-            }
-    }
-    void line(double xa, double ya, double xb, double yb, std::array<std::uint8_t, 3> c)
-    {
-        const auto [ax, ay] = to_px(xa, ya);
-        const auto [bx, by] = to_px(xb, yb);
-        const int n = int(std::max(std::abs(bx - ax), std::abs(by - ay))) + 1;
-        for (int k = 0; k <= n; ++k) {
-            const double t = double(k) / n;
-            put(int(ax + t * (bx - ax)), int(ay + t * (by - ay)), c);
-            put(int(ax + t * (bx - ax)) + 1, int(ay + t * (by - ay)), c);
-        }
-    }
-};
-
 }  // namespace
 
 template <class Env>
@@ -170,25 +133,22 @@ int fly(const FlyConfig& cfg)
                 e.start.x(), e.start.y(), e.start.z(), e.goal.x(), e.goal.y(), e.goal.z(), waypoints.size());
 
     std::vector<Eigen::Vector3d> flown{env.state().position};
-    io::Image8 strip;
-    const int s = int(Env::image_size);
-    strip.width = std::size_t(s * cfg.max_frames);
-    strip.height = std::size_t(2 * s);
-    strip.channels = 3;
-    strip.pixels.assign(strip.width * strip.height * 3, 0);
-    int frames = 0;
-    auto grab = [&] {
-        if (frames >= cfg.max_frames) return;
+    const std::size_t s = Env::image_size;
+    std::vector<io::Image8> lefts, rights;  // one onboard frame every frame_every steps
+    std::vector<std::size_t> frame_steps;
+    auto grab = [&](std::size_t step) {
+        if (int(lefts.size()) >= cfg.max_frames) return;
         for (int eye = 0; eye < 2; ++eye) {
             const auto& f = eye == 0 ? env.left_frame() : env.right_frame();
-            for (int y = 0; y < s; ++y)
-                for (int x = 0; x < s; ++x)
-                    for (int k = 0; k < 3; ++k)
-                        strip.at(std::size_t(eye * s + y), std::size_t(frames * s + x), std::size_t(k)) = f.pixel(x, y)[k];
+            io::Image8 img{s, s, 3, std::vector<std::uint8_t>(s * s * 3)};
+            for (std::size_t y = 0; y < s; ++y)
+                for (std::size_t x = 0; x < s; ++x)
+                    for (std::size_t k = 0; k < 3; ++k) img.at(y, x, k) = f.pixel(int(x), int(y))[k];
+            (eye == 0 ? lefts : rights).push_back(std::move(img));
         }
-        ++frames;
+        frame_steps.push_back(step);
     };
-    grab();
+    grab(0);
 
     std::size_t next = 0;
     double total = 0;
@@ -206,48 +166,61 @@ int fly(const FlyConfig& cfg)
         r = &env.step(a);
         total += r->reward;
         flown.push_back(env.state().position);
-        if (r->info.steps % std::size_t(cfg.frame_every) == 0) grab();
+        if (r->info.steps % std::size_t(cfg.frame_every) == 0) grab(r->info.steps);
     }
     std::printf("%s after %zu steps (%.1f s): %s, progress %.3f, return %.2f, distance to goal %.2f m\n",
                 r->info.success ? "success" : r->info.collision ? "crash" : "time out", r->info.steps, r->info.time,
                 r->info.collision ? std::string(to_string(r->info.contact)).c_str() : "no contact", r->info.progress, total,
                 r->info.distance_to_goal);
 
-    Canvas top(e.world.bounds, 12.0);
-    if (e.world.bounds.walls) {
-        const auto& b = e.world.bounds;
-        top.line(b.x_min, b.y_min, b.x_max, b.y_min, {40, 40, 40});
-        top.line(b.x_min, b.y_max, b.x_max, b.y_max, {40, 40, 40});
-        top.line(b.x_min, b.y_min, b.x_min, b.y_max, {40, 40, 40});
-        top.line(b.x_max, b.y_min, b.x_max, b.y_max, {40, 40, 40});
-    } else {
-        top.line(-8, e.world.bounds.y_min, 45, e.world.bounds.y_min, {150, 110, 60});
-        top.line(-8, e.world.bounds.y_max, 45, e.world.bounds.y_max, {150, 110, 60});
+    const auto& b = e.world.bounds;
+    io::Plot top{.title = std::string(Env::terrain == Terrain::indoor ? "Indoor" : "Outdoor") + " map, seed " + std::to_string(cfg.seed) +
+                          ": scripted flight (" + (r->info.success ? "success" : r->info.collision ? "crash" : "time out") + ")",
+                 .x_label = "x (m)", .y_label = "y (m)", .x_min = std::max<double>(b.x_min, -8.0) - 1, .x_max = std::min<double>(b.x_max, 45.0) + 1,
+                 .y_min = b.y_min - 1, .y_max = b.y_max + 1};
+    top.equal_aspect = true;
+    top.grid = false;
+    top.legend = io::LegendPlace::outside;
+    top.scale_bar = 5;
+    top.scale_bar_label = "5 m";
+    const double wx0 = b.walls ? b.x_min : -8, wx1 = b.walls ? b.x_max : 45;
+    io::Series walls{.label = b.walls ? "walls" : "|y| limit", .x = {wx0, wx1, NAN, wx0, wx1}, .y = {b.y_min, b.y_min, NAN, b.y_max, b.y_max},
+                     .colour = b.walls ? io::Rgb{40, 40, 40} : io::Rgb{150, 110, 60}, .line_width = 3};
+    if (b.walls) walls.x.insert(walls.x.end(), {NAN, b.x_min, b.x_min, NAN, b.x_max, b.x_max}), walls.y.insert(walls.y.end(), {NAN, b.y_min, b.y_max, NAN, b.y_min, b.y_max});
+    top.add_series(std::move(walls));
+    io::Circles cylinders{.label = "obstacles", .colour = io::Rgb{200, 40, 30}}, spheres{.label = "spheres", .colour = io::Rgb{60, 150, 60}};
+    for (const auto& o : e.world.obstacles) {
+        io::Circles& c = o.kind == render::Obstacle::Kind::sphere ? spheres : cylinders;
+        c.x.push_back(o.centre.x()), c.y.push_back(o.centre.y()), c.radius.push_back(o.radius);
     }
-    for (const auto& o : e.world.obstacles)
-        top.disc(o.centre.x(), o.centre.y(), o.radius,
-                 o.kind == render::Obstacle::Kind::sphere ? std::array<std::uint8_t, 3>{60, 150, 60} : std::array<std::uint8_t, 3>{200, 40, 30});
-    top.line(params.success_x, e.goal.y() - params.success_radius, params.success_x, e.goal.y() + params.success_radius, {230, 180, 0});
-    top.disc(e.goal.x(), e.goal.y(), params.success_radius, {230, 180, 0}, true);
-    for (std::size_t k = 1; k < waypoints.size(); ++k)
-        top.line(waypoints[k - 1].x(), waypoints[k - 1].y(), waypoints[k].x(), waypoints[k].y(), {170, 170, 220});
-    for (std::size_t k = 1; k < flown.size(); ++k) top.line(flown[k - 1].x(), flown[k - 1].y(), flown[k].x(), flown[k].y(), {20, 60, 220});
-    top.disc(e.start.x(), e.start.y(), 0.5, {0, 170, 0});
-    top.disc(e.goal.x(), e.goal.y(), 0.5, {230, 140, 0});
-    if (r->info.collision) top.disc(flown.back().x(), flown.back().y(), 0.6, {0, 0, 0}, true);
+    if (!cylinders.x.empty()) top.add_circles(std::move(cylinders));
+    if (!spheres.x.empty()) top.add_circles(std::move(spheres));
+    top.add_circles({.label = "success region", .x = {e.goal.x()}, .y = {e.goal.y()}, .radius = {params.success_radius},
+                     .colour = io::Rgb{230, 180, 0}, .alpha = 0.3});
+    top.add_series({.label = "success line", .x = {params.success_x, params.success_x},
+                    .y = {e.goal.y() - params.success_radius, e.goal.y() + params.success_radius}, .colour = io::Rgb{230, 180, 0}});
+    io::Series plan_line{.label = "planned waypoints", .colour = io::Rgb{170, 170, 220}, .line_width = 1.5};
+    for (const auto& w : waypoints) plan_line.x.push_back(w.x()), plan_line.y.push_back(w.y());
+    top.add_series(std::move(plan_line));
+    io::Series path{.label = "flown path", .colour = io::Rgb{20, 60, 220}};
+    for (const auto& q : flown) path.x.push_back(q.x()), path.y.push_back(q.y());
+    top.add_series(std::move(path));
+    top.add_series({.label = "start", .x = {e.start.x()}, .y = {e.start.y()}, .colour = io::Rgb{0, 170, 0}, .line_width = 0, .marker_size = 5});
+    top.add_series({.label = "goal", .x = {e.goal.x()}, .y = {e.goal.y()}, .colour = io::Rgb{230, 140, 0}, .line_width = 0, .marker_size = 5});
+    if (r->info.collision)
+        top.add_series({.label = "crash", .x = {flown.back().x()}, .y = {flown.back().y()}, .colour = io::Rgb{0, 0, 0}, .line_width = 0, .marker_size = 6});
 
-    strip.width = std::size_t(s * frames);
-    io::Image8 trimmed = strip;
-    trimmed.pixels.resize(trimmed.width * trimmed.height * 3);
-    for (std::size_t y = 0; y < strip.height; ++y)
-        for (std::size_t x = 0; x < trimmed.width; ++x)
-            for (std::size_t k = 0; k < 3; ++k) trimmed.at(y, x, k) = strip.pixels[(y * std::size_t(s * cfg.max_frames) + x) * 3 + k];
+    // Onboard frames: left camera in the top row, right camera below, one column per grabbed step.
+    io::ImageGrid onboard{.title = "Onboard stereo frames (top row: left camera, bottom row: right camera)", .columns = lefts.size(), .scale = 2};
+    for (std::size_t k = 0; k < lefts.size(); ++k) onboard.add(lefts[k], "step " + std::to_string(frame_steps[k]));
+    for (const auto& img : rights) onboard.add(img);
 
-    std::filesystem::create_directories(cfg.out);
-    io::write_png(std::filesystem::path(cfg.out) / "top_view.png", top.img);
-    io::write_png(std::filesystem::path(cfg.out) / "onboard.png", trimmed);
-    std::printf("wrote %s/top_view.png (%zux%zu) and %s/onboard.png (%d columns: left above right)\n", cfg.out.c_str(),
-                top.img.width, top.img.height, cfg.out.c_str(), frames);
+    const std::filesystem::path out(cfg.out);
+    std::filesystem::create_directories(out);
+    top.write_png(out / "top_view.png", 1400, 760), top.write_svg(out / "top_view.svg", 1050, 570);
+    onboard.write_png(out / "onboard.png"), onboard.write_svg(out / "onboard.svg");
+    std::printf("wrote %s/top_view.png and %s/onboard.png (%zu columns: left above right), each also .svg\n", cfg.out.c_str(), cfg.out.c_str(),
+                lefts.size());
     return 0;
 }
 
@@ -255,11 +228,12 @@ int main(int argc, char** argv)
 {
     try {
         FlyConfig cfg;
-        const auto cl = io::apply_command_line(cfg, argc, argv);
-        if (cl.help) {
-            std::printf("%s\n", io::to_json(cfg).dump(2).c_str());
-            return 0;
-        }
+        cli::parse(cfg, argc, argv,
+                   {"fly",
+                    "a scripted drone (A* waypoints, a waypoint follower) flies through a generated map, for a person to\n"
+                    "look at; writes <out>/top_view.png (the map, the plan and the flown path) and <out>/onboard.png (its\n"
+                    "stereo frames), each also .svg.",
+                    "fly --outdoor --seed=4 --out=/tmp/fly"});
         return cfg.outdoor ? fly<OutdoorNavEnv>(cfg) : fly<IndoorNavEnv>(cfg);
     } catch (const std::exception& ex) {
         std::fprintf(stderr, "fly: %s\n", ex.what());

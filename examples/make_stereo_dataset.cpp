@@ -10,6 +10,9 @@
 // kept (they are written atomically, so a file that exists is complete) and only missing ones are made.
 //   make_stereo_dataset                                   # the full thesis set under data/stereo
 //   make_stereo_dataset --train=200 --test=40 --out=/tmp/stereo --baselines=[0.5]
+#include "cli.hpp"
+#include "progress.hpp"
+
 #include "parallax/core/random.hpp"
 #include "parallax/core/thread_pool.hpp"
 #include "parallax/io/atomic_file.hpp"
@@ -99,7 +102,12 @@ render::World make_world(const DatasetConfig& cfg, Rng& rng)
 int main(int argc, char** argv)
 {
     DatasetConfig cfg;
-    if (io::apply_command_line(cfg, argc, argv).help) return std::puts(io::to_json(cfg).dump(2).c_str()), 0;
+    const auto args = cli::parse(cfg, argc, argv,
+                                 {"make_stereo_dataset",
+                                  "renders the thesis's Table III stereo datasets (AvoidBench-outdoor-like, or --scene=indoor):\n"
+                                  "one folder per baseline, <out>/baseline_0.50m/{manifest.json, train/, test/} (docs/CONVENTIONS.md).\n"
+                                  "Resumable: pairs already on disk are kept.",
+                                  "make_stereo_dataset --train=200 --test=40 --out=/tmp/stereo --baselines=[0.5]"});
     if (cfg.scene != "outdoor" && cfg.scene != "indoor") {
         std::fprintf(stderr, "make_stereo_dataset: --scene must be outdoor or indoor, not '%s'\n", cfg.scene.c_str());
         return 1;
@@ -163,7 +171,6 @@ int main(int argc, char** argv)
 
         std::atomic<std::size_t> done{0}, made{0};
         const std::size_t total = cfg.train + cfg.test;
-        const auto t0 = std::chrono::steady_clock::now();
         std::exception_ptr failure;
         std::thread worker([&] {
           try {
@@ -209,16 +216,14 @@ int main(int argc, char** argv)
             done = total;
           }
         });
-        for (std::size_t d = 0; d < total;) {  // progress bar on stderr
+        Progress bar(stderr, total, {.quiet = args.quiet, .unit = "pairs"});
+        for (std::size_t d = 0; d < total;) {
             std::this_thread::sleep_for(std::chrono::milliseconds(250));
             d = done.load();
-            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            const int bar = total ? int(40 * d / total) : 40;
-            std::fprintf(stderr, "\r%s [%.*s%*s] %zu/%zu pairs, %zu rendered, %.0f pairs/s ", folder, bar,
-                         "========================================", 40 - bar, "", d, total, made.load(), s > 0 ? double(made) / s : 0.0);
+            if (bar.due()) bar.show(d, std::string(folder) + ": " + std::to_string(made.load()) + " rendered now");
         }
         worker.join();
-        std::fprintf(stderr, "\n");
+        bar.interrupt();
         if (failure) std::rethrow_exception(failure);  // e.g. a full disk: what is written stays valid
         std::printf("%s: %zu train + %zu test pairs (%zu rendered now, %zu kept)\n", root.c_str(), cfg.train, cfg.test, made.load(),
                     total - made.load());

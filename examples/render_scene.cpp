@@ -3,8 +3,12 @@
 //   depth.png             the left view's depth, colour-mapped (near = warm, far = cool, sky = black)
 //   top.png               a top view: floor, walls, obstacles, spawn line (green), goal line (blue),
 //                         the drone (white) and its field of view
+//   views.png, views.svg  left | right | depth side by side, captioned
 //   render_scene --scene=outdoor --seed=3 --size=224 --out=/tmp/scene
+#include "cli.hpp"
+
 #include "parallax/core/random.hpp"
+#include "parallax/io/image_grid.hpp"
 #include "parallax/io/json_config.hpp"
 #include "parallax/io/png.hpp"
 #include "parallax/render/rasterizer.hpp"
@@ -47,7 +51,12 @@ std::array<std::uint8_t, 3> depth_colour(float z)
 int main(int argc, char** argv)
 {
     SceneConfig cfg;
-    if (io::apply_command_line(cfg, argc, argv).help) return std::puts(io::to_json(cfg).dump(2).c_str()), 0;
+    cli::parse(cfg, argc, argv,
+               {"render_scene",
+                "renders a generated world (indoor warehouse or outdoor forest) from the spawn line with the thesis's\n"
+                "stereo rig; writes <out>/left.png, right.png, depth.png (colour-mapped), top.png (a top view) and\n"
+                "views.png / views.svg (the three side by side, captioned).",
+                "render_scene --scene=outdoor --seed=3 --size=224 --out=/tmp/scene"});
     Rng rng(cfg.seed);
     const bool indoor = cfg.scene == "indoor";
     const render::World world = indoor ? render::make_indoor(cfg.evaluation ? render::IndoorParams::evaluation() : render::IndoorParams::training(rng), rng)
@@ -72,6 +81,12 @@ int main(int argc, char** argv)
         std::copy(c.begin(), c.end(), depth.pixels.begin() + std::ptrdiff_t(3 * i));
     }
     io::write_png(out / "depth.png", depth);
+    char title[160];
+    std::snprintf(title, sizeof title, "%s world, seed %llu, baseline %.2f m", cfg.scene.c_str(), (unsigned long long)cfg.seed, cfg.baseline);
+    io::ImageGrid views{.title = title, .columns = 3, .scale = std::max<std::size_t>(1, 256 / n)};
+    views.add(io::Image8{n, n, 3, left.rgb}, "left camera").add(io::Image8{n, n, 3, right.rgb}, "right camera");
+    views.add(depth, "left depth (warm: near, cool: far, black: sky)");
+    views.write_png(out / "views.png"), views.write_svg(out / "views.svg");
 
     // Top view, 10 px per metre, x (forward) up the image, y (left) to the left.
     const float x0 = -8.f, x1 = 42.f, y0 = -14.f, y1 = 14.f, ppm = 10.f;
@@ -106,7 +121,7 @@ int main(int argc, char** argv)
             std::copy(c.begin(), c.end(), top.pixels.begin() + std::ptrdiff_t(3 * (row * tw + col)));
         }
     io::write_png(out / "top.png", top);
-    std::printf("%s world, seed %llu: %zu obstacles, %zu triangles; wrote %s/{left,right,depth,top}.png\n", cfg.scene.c_str(),
+    std::printf("%s world, seed %llu: %zu obstacles, %zu triangles; wrote %s/{left,right,depth,top,views}.png and views.svg\n", cfg.scene.c_str(),
                 (unsigned long long)cfg.seed, world.obstacles.size(), world.scene.triangles().size(), out.c_str());
     return 0;
 }

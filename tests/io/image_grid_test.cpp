@@ -55,32 +55,37 @@ TEST_CASE("base64 as RFC 4648 writes it")
 
 TEST_CASE("PNG: nearest-neighbour upscaling, cells row by row, captions under their images")
 {
-    io::ImageGrid g{.columns = 2, .scale = 8};
-    g.add(quad(), "first");
-    g.add(quad(), "second");
+    io::ImageGrid g{.columns = 2, .scale = 16};
+    g.add(quad(), "ab");
+    g.add(quad(), "cd");
     g.add(io::Image8{2, 2, 1, {0, 100, 200, 255}});  // grey, no caption: its row has no caption line
     const auto img = g.render();
-    // 10 px gaps; cells 16x16; a caption line of 1.5 x 14 px under the first row only.
-    CHECK(img.width == 10 + 2 * (16 + 10));
-    CHECK(img.height == 10 + (16 + 21 + 10) + (16 + 10));
-    // The first image at (10, 10): each source pixel an 8x8 block.
+    // 10 px gaps; cells 32x32; a caption line of 1.5 x 14 px under the first row only.
+    CHECK(img.width == 10 + 2 * (32 + 10));
+    CHECK(img.height == 10 + (32 + 21 + 10) + (32 + 10));
+    // The first image at (10, 10): each source pixel a 16x16 block.
     CHECK(px(img, 10, 10) == std::array<int, 3>{255, 0, 0});
-    CHECK(px(img, 17, 17) == std::array<int, 3>{255, 0, 0});
-    CHECK(px(img, 18, 10) == std::array<int, 3>{0, 255, 0});
-    CHECK(px(img, 10, 18) == std::array<int, 3>{0, 0, 255});
-    CHECK(px(img, 25, 25) == std::array<int, 3>{255, 255, 255});
+    CHECK(px(img, 25, 25) == std::array<int, 3>{255, 0, 0});
+    CHECK(px(img, 26, 10) == std::array<int, 3>{0, 255, 0});
+    CHECK(px(img, 10, 26) == std::array<int, 3>{0, 0, 255});
+    CHECK(px(img, 41, 41) == std::array<int, 3>{255, 255, 255});
     CHECK(px(img, 9, 9) == std::array<int, 3>{255, 255, 255});  // the gap
-    // The second at (36, 10), the grey one at (10, 57), replicated to RGB.
-    CHECK(px(img, 36, 10) == std::array<int, 3>{255, 0, 0});
-    CHECK(px(img, 10, 57) == std::array<int, 3>{0, 0, 0});
-    CHECK(px(img, 18, 57) == std::array<int, 3>{100, 100, 100});
-    CHECK(px(img, 10, 65) == std::array<int, 3>{200, 200, 200});
-    if (fs::exists(io::detail::default_font)) CHECK(dark(img, 0, 26, 36, 47) > 10);  // "first" under the first image
+    // The second at (52, 10), the grey one at (10, 73), replicated to RGB.
+    CHECK(px(img, 52, 10) == std::array<int, 3>{255, 0, 0});
+    CHECK(px(img, 51, 10) == std::array<int, 3>{255, 255, 255});
+    CHECK(px(img, 10, 73) == std::array<int, 3>{0, 0, 0});
+    CHECK(px(img, 26, 73) == std::array<int, 3>{100, 100, 100});
+    CHECK(px(img, 10, 89) == std::array<int, 3>{200, 200, 200});
+    if (fs::exists(io::detail::default_font)) CHECK(dark(img, 0, 42, 52, 63) > 10);  // "ab" under the first image
     io::ImageGrid bare = g;
     bare.font = "/nonexistent/parallax-font.ttf";
     const auto no_text = bare.render();
-    CHECK(dark(no_text, 0, 26, 36, 47) == 0);
-    CHECK(px(no_text, 18, 10) == std::array<int, 3>{0, 255, 0});
+    CHECK(dark(no_text, 0, 42, 52, 63) == 0);
+    CHECK(px(no_text, 26, 10) == std::array<int, 3>{0, 255, 0});
+    // A caption wider than its image widens the cell instead of being cut off.
+    io::ImageGrid wide{.scale = 1};
+    wide.add(quad(), "a caption far wider than two pixels");
+    CHECK(wide.render().width > 150);
 }
 
 TEST_CASE("SVG: the images embedded at their upscaled size, drawn pixelated, captions as text")

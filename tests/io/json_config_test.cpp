@@ -155,3 +155,23 @@ TEST_CASE("json_config: command-line overrides use the same schema")
     CHECK(id == "format");
     CHECK(run({"--help"}) == "no error");
 }
+
+TEST_CASE("options_help: every leaf option with its current value, dotted, in declaration order")
+{
+    auto c = io::config_from_string<TrainConfig>(defaults);
+    c.name = "";
+    // Values padded to the longest option (25 characters) plus two spaces.
+    const std::string expected =
+        "  --name=\"\"                  (string)\n"
+        "  --steps=5000               (integer)\n"
+        "  --seed=-1                  (integer)\n"
+        "  --aux=true                 (bool)\n"
+        "  --channels=[32,64]         (array)\n"
+        "  --out=runs/default         (path)\n"
+        "  --optim.lr=0.001           (number)\n"
+        "  --optim.beta2=0.999        (number)\n"
+        "  --optim.betas=[0.9,0.999]  (array)\n"
+        "  --env.n=8                  (integer)\n"
+        "  --env.render=false         (bool)\n";
+    CHECK(io::options_help(c) == expected);
+}

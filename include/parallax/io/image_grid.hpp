@@ -65,6 +65,8 @@ inline Drawing layout_grid(const ImageGrid& g, std::string_view name)
         cw = std::max(cw, im.width * g.scale), ch = std::max(ch, im.height * g.scale);
     }
     const double gap = 10, caption_size = 14, title_size = 16;
+    for (const auto& c : g.cells)  // a caption wider than its image widens every cell, so none is cut off
+        cw = std::max(cw, static_cast<std::size_t>(std::ceil(text_width(c.caption, caption_size) + 6)));
     const std::size_t cols = std::min(g.columns, g.cells.size()), rows = (g.cells.size() + cols - 1) / cols;
     // A caption line is reserved only in rows that have a caption (a sheet captions its first row).
     std::vector<bool> row_caption(rows, false);
@@ -72,7 +74,7 @@ inline Drawing layout_grid(const ImageGrid& g, std::string_view name)
     const double title_h = g.title.empty() ? 0 : 1.6 * title_size, caption_h = 1.5 * caption_size;
     double h = gap + title_h;
     for (std::size_t r = 0; r < rows; ++r) h += double(ch) + (row_caption[r] ? caption_h : 0) + gap;
-    const double w = gap + double(cols) * (double(cw) + gap);
+    const double w = std::max(gap + double(cols) * (double(cw) + gap), text_width(g.title, title_size) + 2 * gap);
     Drawing d;
     d.width = static_cast<std::size_t>(std::ceil(w)), d.height = static_cast<std::size_t>(std::ceil(h));
     if (d.width > 16384 || d.height > 16384) throw Error("shape", name, "the grid would be " + std::to_string(d.width) + "x" + std::to_string(d.height) + " pixels; lower scale");
@@ -82,7 +84,7 @@ inline Drawing layout_grid(const ImageGrid& g, std::string_view name)
     for (std::size_t r = 0; r < rows; ++r) {
         for (std::size_t c = 0; c < cols && r * cols + c < g.cells.size(); ++c) {
             const auto& cell = g.cells[r * cols + c];
-            const double x = gap + double(c) * (double(cw) + gap);
+            const double x = (w - double(cols) * (double(cw) + gap) + gap) / 2 + double(c) * (double(cw) + gap);  // centred under a wide title
             const double iw = double(cell.image.width * g.scale), ih = double(cell.image.height * g.scale);
             const double ix = x + (double(cw) - iw) / 2, iy = y + (double(ch) - ih) / 2;  // centred in its cell
             d.image({ix, iy}, {ix + iw, iy + ih}, cell.image);

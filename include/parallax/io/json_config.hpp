@@ -339,9 +339,58 @@ void apply_override(Cfg& cfg, std::string_view key, std::string_view value, std:
     });
 }
 
+namespace detail {
+
+template <class M>
+constexpr const char* type_name()
+{
+    if constexpr (std::is_same_v<M, bool>) return "bool";
+    else if constexpr (std::is_integral_v<M>) return "integer";
+    else if constexpr (std::is_floating_point_v<M>) return "number";
+    else if constexpr (std::is_same_v<M, std::string>) return "string";
+    else if constexpr (std::is_same_v<M, std::filesystem::path>) return "path";
+    else return "array";
+}
+
+template <class Cfg>
+void collect_options(Cfg& cfg, std::string_view prefix, std::vector<std::pair<std::string, std::string>>& out)
+{
+    auto visit = [&](std::string_view name, auto& member) {
+        using M = std::remove_cvref_t<decltype(member)>;
+        const std::string key = join_path(prefix, name);
+        if constexpr (ConfigStruct<M>) {
+            collect_options(member, key, out);
+        } else {
+            const Json j = write_value(member);
+            // Strings as the command line takes them (verbatim); everything else as JSON.
+            std::string v = j.is_string() ? j.get<std::string>() : j.dump();
+            if (j.is_string() && v.empty()) v = "\"\"";
+            out.emplace_back("--" + key + "=" + v, type_name<M>());
+        }
+    };
+    cfg.fields(visit);
+}
+
+}  // namespace detail
+
+// Every leaf option with its current value ("  --agent.lr=0.0003   (number)"), one per line, in
+// declaration order: the body of a program's --help, made from the same fields() as the parser.
+template <ConfigStruct Cfg>
+std::string options_help(const Cfg& cfg)
+{
+    std::vector<std::pair<std::string, std::string>> opts;
+    detail::collect_options(const_cast<Cfg&>(cfg), "", opts);  // fields() is one declaration for reading and writing; this only reads
+    std::size_t width = 0;
+    for (const auto& [o, t] : opts) width = std::max(width, o.size());
+    width = std::min<std::size_t>(width, 48);
+    std::string text;
+    for (const auto& [o, t] : opts) text += "  " + o + std::string(o.size() < width ? width - o.size() : 0, ' ') + "  (" + t + ")\n";
+    return text;
+}
+
 struct CommandLine {
     std::vector<std::string> positional;  // arguments that are not options, and everything after "--"
-    bool help = false;                    // "--help" or "-h" was given: print to_json(cfg).dump(2) and stop
+    bool help = false;                    // "--help" or "-h" was given: print options_help(cfg) and stop
 };
 
 // Parses argv[1..]: "--config FILE" (applied first, wherever it appears), then "--key=value",

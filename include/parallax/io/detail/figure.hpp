@@ -152,7 +152,13 @@ inline std::string to_svg(const Drawing& d)
     auto opacity = [](const char* attr, double a) { return a < 1 ? std::string(" ") + attr + "=\"" + num(a) + "\"" : std::string(); };
     auto points = [](const std::vector<Point>& pts) {
         std::string p;
-        for (std::size_t i = 0; i < pts.size(); ++i) p += (i ? " " : "") + num(pts[i].x) + "," + num(pts[i].y);
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+            // Appended piece by piece: `" " + num(...)` trips GCC 12's false -Wrestrict at -O3 (GCC PR 105329).
+            if (i) p += ' ';
+            p += num(pts[i].x);
+            p += ',';
+            p += num(pts[i].y);
+        }
         return p;
     };
     for (const Item& it : d.items) {

@@ -1,0 +1,69 @@
+// examples/cli.hpp: the command line every example shares.
+//
+// `--help` prints what the program does, every config key with its default (io::options_help, from
+// the config's fields()), an example command line, and exits 0. `--quiet` silences progress output
+// (examples/progress.hpp). Everything else goes to io::apply_command_line: `--config FILE`,
+// `--key=value`; an unknown key exits 2 with its did-you-mean message, as does a stray argument.
+//   auto cfg = io::config_from_string<Config>(embedded_config);
+//   const auto args = cli::parse(cfg, argc, argv, {"render_scene", "Renders ...", "render_scene --seed=3"});
+#pragma once
+
+#include "parallax/io/json_config.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace cli {
+
+struct About {
+    std::string_view program;      // the binary's name
+    std::string_view description;  // what it does, a few lines
+    std::string_view example;      // one example command line (several: separated by '\n')
+};
+
+struct Args {
+    bool quiet = false;                   // --quiet: no progress bar or progress lines
+    std::vector<std::string> positional;  // only when the program takes them (allow_positional)
+};
+
+template <class Cfg>
+Args parse(Cfg& cfg, int argc, char** argv, const About& about, bool allow_positional = false)
+{
+    Args args;
+    std::vector<const char*> rest;
+    for (int i = 0; i < argc; ++i) {
+        if (i > 0 && std::string_view(argv[i]) == "--quiet") args.quiet = true;
+        else rest.push_back(argv[i]);
+    }
+    parallax::io::CommandLine cl;
+    try {
+        cl = parallax::io::apply_command_line(cfg, static_cast<int>(rest.size()), rest.data());
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "%.*s: %s\n(%.*s --help lists the options)\n", int(about.program.size()), about.program.data(), e.what(),
+                     int(about.program.size()), about.program.data());
+        std::exit(2);
+    }
+    if (cl.help) {
+        std::string example(about.example);
+        for (std::size_t p = 0; (p = example.find('\n', p)) != std::string::npos; p += 3) example.replace(p, 1, "\n  ");
+        std::printf("%.*s: %.*s\n\nusage: %.*s [--config FILE.json] [--key=value | --key value ...] [--quiet]%s\n\n"
+                    "options, with their defaults (a JSON --config file is applied first, then each --key=value in order):\n%s"
+                    "  --quiet  (no progress output)\n\nexample:\n  %s\n",
+                    int(about.program.size()), about.program.data(), int(about.description.size()), about.description.data(),
+                    int(about.program.size()), about.program.data(), allow_positional ? " [ARGS...]" : "",
+                    parallax::io::options_help(cfg).c_str(), example.c_str());
+        std::exit(0);
+    }
+    if (!allow_positional && !cl.positional.empty()) {
+        std::fprintf(stderr, "%.*s: unexpected argument '%s' (options are --key=value; %.*s --help lists them)\n", int(about.program.size()),
+                     about.program.data(), cl.positional.front().c_str(), int(about.program.size()), about.program.data());
+        std::exit(2);
+    }
+    args.positional = std::move(cl.positional);
+    return args;
+}
+
+}  // namespace cli
