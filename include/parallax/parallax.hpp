@@ -91,6 +91,7 @@
 #include "parallax/rl/pendulum.hpp"
 #include "parallax/rl/ppo.hpp"
 #include "parallax/rl/ppo_loss.hpp"
+#include "parallax/rl/ppo_update.hpp"
 #include "parallax/rl/rollout_buffer.hpp"
 #include "parallax/rl/running_norm.hpp"
 #include "parallax/sim/body_rate_controller.hpp"

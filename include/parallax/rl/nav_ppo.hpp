@@ -19,12 +19,12 @@
 #include "parallax/core/tensor.hpp"
 #include "parallax/core/thread_pool.hpp"
 #include "parallax/optim/adamw.hpp"
-#include "parallax/optim/clip.hpp"
 #include "parallax/rl/actor_critic.hpp"
 #include "parallax/rl/aux_schedule.hpp"
 #include "parallax/rl/aux_trainer.hpp"
 #include "parallax/rl/ppo.hpp"
 #include "parallax/rl/ppo_loss.hpp"
+#include "parallax/rl/ppo_update.hpp"
 #include "parallax/rl/rollout_buffer.hpp"
 #include "parallax/rl/running_norm.hpp"
 
@@ -266,73 +266,23 @@ public:
     // Episodes that ended during the last rollout.
     const std::vector<NavEpisode>& finished_episodes() const noexcept { return finished_; }
 
-    // PPO epochs over the rollout just collected; then (async) the auxiliary trainer's weights reach the policy.
+    // PPO epochs over the rollout just collected (rl/ppo_update.hpp); then (async) the auxiliary
+    // trainer's weights reach the policy.
     void update()
     {
         const auto t0 = std::chrono::steady_clock::now();
-        const std::size_t n = buffer_.size(), mb = std::min(cfg_.ppo.batch_size, n);
         if (cfg_.ppo.linear_lr_decay) opt_->set_lr(cfg_.ppo.learning_rate * std::max(0.0, 1.0 - double(counters_[0]) / double(lr_horizon_)));
-        std::vector<std::size_t> order(n);
-        std::iota(order.begin(), order.end(), std::size_t{0});
-        Tensor<ObsShape> x(mb), dx_pi, dx_vf;
-        Tensor<Shape<action_dim>> mean, dmean(mb);
-        Tensor<Shape<1>> value, dvalue(mb);
-        Tensor<image_shape> mb_images(end_to_end ? mb : 0);
-        std::vector<float> feats(end_to_end ? mb * feature_size : 0), dfeats(feats.size());
-        std::vector<float> actions(mb * action_dim), old_logp(mb), returns(mb);
-        std::vector<double> adv(mb);
-        double pg_sum = 0, v_sum = 0, kl_sum = 0, clip_sum = 0, norm_sum = 0;
-        std::size_t batches = 0;
-        Rng shuffle = rng_.split(2).split(counters_[1]);
-        for (std::size_t epoch = 0; epoch < cfg_.ppo.n_epochs; ++epoch) {
-            shuffle.shuffle(order.begin(), order.end());
-            for (std::size_t start = 0; start + mb <= n; start += mb) {
-                Context ctx{Mode::train, pool_, rng_.split(5).split(counters_[1]).split(batches)};
-                buffer_.gather(order.data() + start, mb, x.data(), actions.data(), old_logp.data(), returns.data(), adv.data());
-                if constexpr (end_to_end) {
-                    constexpr float scale = 1.f / 255.f;
-                    for (std::size_t j = 0; j < mb; ++j) {
-                        const std::uint8_t* img = images_.data() + order[start + j] * image_bytes;
-                        for (std::size_t k = 0; k < image_bytes; ++k) mb_images.sample(j)[k] = float(img[k]) * scale;
-                    }
-                    fx_.forward(mb_images, feats.data(), ctx);
-                    for (std::size_t j = 0; j < mb; ++j) std::copy_n(feats.data() + j * feature_size, feature_size, x.sample(j));
-                }
-                if (cfg_.ppo.normalize_advantage) normalize_advantages(adv);
-                net_.pi.forward(x, mean, pi_cache_, ctx);
-                net_.vf.forward(x, value, vf_cache_, ctx);
-                const PpoMinibatch batch{mb, actions.data(), old_logp.data(), adv.data(), returns.data()};
-                std::array<double, action_dim> dlog_std{};
-                const PpoLossTerms terms = ppo_loss<action_dim>(batch, mean.data(), net_.log_std.data(), value.data(),
-                                                                {cfg_.ppo.clip_range, cfg_.ppo.vf_coef, cfg_.ppo.ent_coef},
-                                                                dmean.data(), dvalue.data(), dlog_std.data());
-                opt_->zero_grad();
-                net_.pi.backward(x, mean, dmean, dx_pi, pi_cache_, ctx);
-                net_.vf.backward(x, value, dvalue, dx_vf, vf_cache_, ctx);
-                for (std::size_t k = 0; k < action_dim; ++k) net_.log_std.grad[k] += float(dlog_std[k]);
-                if constexpr (end_to_end) {  // the policy's and the value's gradients meet in the shared encoder (SB3)
-                    for (std::size_t j = 0; j < mb; ++j)
-                        for (std::size_t k = 0; k < feature_size; ++k)
-                            dfeats[j * feature_size + k] = dx_pi(j, k) + dx_vf(j, k);
-                    fx_.backward(mb_images, dfeats.data(), ctx);
-                }
-                norm_sum += optim::clip_grad_norm(params_, cfg_.ppo.max_grad_norm, pool_);
-                opt_->step();
-                pg_sum += terms.policy_loss;
-                v_sum += terms.value_loss;
-                kl_sum += terms.approx_kl;
-                clip_sum += terms.clip_fraction;
-                ++batches;
-            }
-        }
+        const Rng shuffle = rng_.split(2).split(counters_[1]), batches = rng_.split(5).split(counters_[1]);
+        PpoUpdateStats s;
+        if constexpr (end_to_end) s = ppo_update(net_, params_, *opt_, buffer_, cfg_.ppo, shuffle, batches, pool_, EndToEndFeatures(*this));
+        else s = ppo_update(net_, params_, *opt_, buffer_, cfg_.ppo, shuffle, batches, pool_, IdentityFeatures{});
         ++counters_[1];
         stats_.updates = counters_[1];
-        const double nb = double(std::max<std::size_t>(batches, 1));
-        stats_.policy_loss = pg_sum / nb;
-        stats_.value_loss = v_sum / nb;
-        stats_.approx_kl = kl_sum / nb;
-        stats_.clip_fraction = clip_sum / nb;
-        stats_.grad_norm = norm_sum / nb;
+        stats_.policy_loss = s.policy_loss;
+        stats_.value_loss = s.value_loss;
+        stats_.approx_kl = s.approx_kl;
+        stats_.clip_fraction = s.clip_fraction;
+        stats_.grad_norm = s.grad_norm;
         stats_.entropy = net_.entropy();
         const auto t1 = std::chrono::steady_clock::now();
         stats_.times.ppo += std::chrono::duration<double>(t1 - t0).count();
@@ -488,6 +438,37 @@ public:
     }
 
 private:
+    // The end-to-end baseline's feature stage: each minibatch's stored images re-encoded (train mode),
+    // and the policy's and the value's gradients meeting in the shared encoder (SB3).
+    struct EndToEndFeatures {
+        NavPpo& a;
+        Tensor<image_shape> images;
+        std::vector<float> feats, dfeats;
+
+        explicit EndToEndFeatures(NavPpo& agent) : a(agent) {}
+
+        void forward(const std::size_t* idx, std::size_t mb, Tensor<ObsShape>& x, Context& ctx)
+        {
+            constexpr float scale = 1.f / 255.f;
+            images.resize(mb);
+            for (std::size_t j = 0; j < mb; ++j) {
+                const std::uint8_t* img = a.images_.data() + idx[j] * image_bytes;
+                for (std::size_t k = 0; k < image_bytes; ++k) images.sample(j)[k] = float(img[k]) * scale;
+            }
+            feats.resize(mb * feature_size);
+            a.fx_.forward(images, feats.data(), ctx);
+            for (std::size_t j = 0; j < mb; ++j) std::copy_n(feats.data() + j * feature_size, feature_size, x.sample(j));
+        }
+        void backward(const Tensor<ObsShape>& dx_pi, const Tensor<ObsShape>& dx_vf, Context& ctx)
+        {
+            const std::size_t mb = images.batch();
+            dfeats.resize(mb * feature_size);
+            for (std::size_t j = 0; j < mb; ++j)
+                for (std::size_t k = 0; k < feature_size; ++k) dfeats[j * feature_size + k] = dx_pi(j, k) + dx_vf(j, k);
+            a.fx_.backward(images, dfeats.data(), ctx);
+        }
+    };
+
     Rng episode_rng(std::size_t env, std::uint64_t episode) const { return rng_.split(3).split(env).split(episode); }
 
     static std::array<float, 3> position(const Env& env)

@@ -13,10 +13,10 @@
 #pragma once
 
 #include "parallax/optim/adamw.hpp"
-#include "parallax/optim/clip.hpp"
 #include "parallax/rl/actor_critic.hpp"
 #include "parallax/rl/concepts.hpp"
 #include "parallax/rl/ppo_loss.hpp"
+#include "parallax/rl/ppo_update.hpp"
 #include "parallax/rl/rollout_buffer.hpp"
 #include "parallax/rl/running_norm.hpp"
 
@@ -217,55 +217,16 @@ public:
         }
     }
 
-    // PPO epochs over the current buffer.
+    // PPO epochs over the current buffer (rl/ppo_update.hpp); the observations are the features.
     void update()
     {
-        const std::size_t n = buffer_.size(), mb = std::min(cfg_.batch_size, n);
-        std::vector<std::size_t> order(n);
-        std::iota(order.begin(), order.end(), std::size_t{0});
-        Tensor<ObsShape> x(mb), dx;
-        Tensor<Shape<ActDim>> mean, dmean(mb);
-        Tensor<Shape<1>> value, dvalue(mb);
-        typename Net::PolicyNet::Cache pi_cache;
-        typename Net::ValueNet::Cache vf_cache;
-        Context ctx{Mode::train, pool_};
-        double pg_sum = 0, v_sum = 0, kl_sum = 0, clip_sum = 0, norm_sum = 0;
-        std::size_t batches = 0;
-        Rng shuffle = rng_.split(2).split(stats_.updates);
-        std::vector<float> actions(mb * ActDim), old_logp(mb), returns(mb);
-        std::vector<double> adv(mb);
-        for (std::size_t epoch = 0; epoch < cfg_.n_epochs; ++epoch) {
-            shuffle.shuffle(order.begin(), order.end());
-            for (std::size_t start = 0; start + mb <= n; start += mb) {
-                buffer_.gather(order.data() + start, mb, x.data(), actions.data(), old_logp.data(), returns.data(), adv.data());
-                if (cfg_.normalize_advantage) normalize_advantages(adv);
-
-                net_.pi.forward(x, mean, pi_cache, ctx);
-                net_.vf.forward(x, value, vf_cache, ctx);
-                const PpoMinibatch batch{mb, actions.data(), old_logp.data(), adv.data(), returns.data()};
-                std::array<double, ActDim> dlog_std{};
-                const PpoLossTerms terms = ppo_loss<ActDim>(batch, mean.data(), net_.log_std.data(), value.data(),
-                                                            {cfg_.clip_range, cfg_.vf_coef, cfg_.ent_coef}, dmean.data(),
-                                                            dvalue.data(), dlog_std.data());
-                const double pg = terms.policy_loss, vl = terms.value_loss;
-                kl_sum += terms.approx_kl;
-                clip_sum += terms.clip_fraction;
-                opt_.zero_grad();
-                net_.pi.backward(x, mean, dmean, dx, pi_cache, ctx);
-                net_.vf.backward(x, value, dvalue, dx, vf_cache, ctx);
-                for (std::size_t k = 0; k < ActDim; ++k) net_.log_std.grad[k] += float(dlog_std[k]);
-                norm_sum += optim::clip_grad_norm(params_, cfg_.max_grad_norm, pool_);
-                opt_.step();
-                pg_sum += pg;
-                v_sum += vl;
-                ++batches;
-            }
-        }
-        stats_.policy_loss = pg_sum / double(batches);
-        stats_.value_loss = v_sum / double(batches);
-        stats_.approx_kl = kl_sum / double(batches);
-        stats_.clip_fraction = clip_sum / double(batches);
-        stats_.grad_norm = norm_sum / double(batches);
+        const PpoUpdateStats s = ppo_update(net_, params_, opt_, buffer_, cfg_, rng_.split(2).split(stats_.updates),
+                                            rng_.split(5).split(stats_.updates), pool_, IdentityFeatures{});
+        stats_.policy_loss = s.policy_loss;
+        stats_.value_loss = s.value_loss;
+        stats_.approx_kl = s.approx_kl;
+        stats_.clip_fraction = s.clip_fraction;
+        stats_.grad_norm = s.grad_norm;
         stats_.entropy = net_.entropy();
     }
 
