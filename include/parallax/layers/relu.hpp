@@ -9,46 +9,13 @@
 #pragma once
 
 #include "parallax/core/kernels.hpp"
-#include "parallax/layers/concepts.hpp"
-
-#include <cstdint>
+#include "parallax/layers/detail/elementwise.hpp"
 
 namespace parallax {
 
 template <ShapeType InShape, class T = float>
-struct ReLULayer {
-    using in_shape = InShape;
-    using out_shape = InShape;
-    using value_type = T;
-    static constexpr std::uint32_t version = 1;
-    struct Cache {};
+using ReLULayer = detail::ElementwiseLayer<InShape, T, kernels::relu_forward<T>, kernels::relu_backward<T>, detail::GradFrom::input>;
 
-    void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache&, Context& ctx) const
-    {
-        y.resize(x.batch());
-        kernels::for_blocks(ctx.pool, x.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
-            kernels::relu_forward(x.data() + b, y.data() + b, e - b);
-        });
-    }
-
-    void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
-                  Tensor<in_shape, T>& dx, Cache&, Context& ctx)
-    {
-        dx.resize(x.batch());
-        kernels::for_blocks(ctx.pool, x.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
-            kernels::relu_backward(x.data() + b, dy.data() + b, dx.data() + b, e - b);
-        });
-    }
-
-    template <class F>
-    void visit_parameters(F&&)
-    {
-    }
-};
-
-struct ReLU {
-    template <ShapeType InShape, class T = float>
-    using bind = ReLULayer<InShape, T>;
-};
+struct ReLU : detail::ElementwiseConfig<ReLULayer> {};
 
 }  // namespace parallax

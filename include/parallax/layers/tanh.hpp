@@ -9,46 +9,13 @@
 #pragma once
 
 #include "parallax/core/kernels.hpp"
-#include "parallax/layers/concepts.hpp"
-
-#include <cstdint>
+#include "parallax/layers/detail/elementwise.hpp"
 
 namespace parallax {
 
 template <ShapeType InShape, class T = float>
-struct TanhLayer {
-    using in_shape = InShape;
-    using out_shape = InShape;
-    using value_type = T;
-    static constexpr std::uint32_t version = 1;
-    struct Cache {};
+using TanhLayer = detail::ElementwiseLayer<InShape, T, kernels::tanh_forward<T>, kernels::tanh_backward<T>, detail::GradFrom::output>;
 
-    void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache&, Context& ctx) const
-    {
-        y.resize(x.batch());
-        kernels::for_blocks(ctx.pool, x.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
-            kernels::tanh_forward(x.data() + b, y.data() + b, e - b);
-        });
-    }
-
-    void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
-                  Tensor<in_shape, T>& dx, Cache&, Context& ctx)
-    {
-        dx.resize(x.batch());
-        kernels::for_blocks(ctx.pool, x.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
-            kernels::tanh_backward(y.data() + b, dy.data() + b, dx.data() + b, e - b);
-        });
-    }
-
-    template <class F>
-    void visit_parameters(F&&)
-    {
-    }
-};
-
-struct Tanh {
-    template <ShapeType InShape, class T = float>
-    using bind = TanhLayer<InShape, T>;
-};
+struct Tanh : detail::ElementwiseConfig<TanhLayer> {};
 
 }  // namespace parallax
