@@ -30,6 +30,16 @@ TEST_CASE_TEMPLATE("Adam: matches torch.optim.Adam (coupled decay, a group with 
     optim_test::check_optimizer_case<T>("adam", make_adam<T>);
 }
 
+TEST_CASE("Adam: options default to torch.optim.Adam's")
+{
+    const AdamOptions o;  // Adam and AdamW share one options template: only weight_decay's default differs
+    CHECK(o.lr == 1e-3);
+    CHECK(o.beta1 == 0.9);
+    CHECK(o.beta2 == 0.999);
+    CHECK(o.eps == 1e-8);
+    CHECK(o.weight_decay == 0.0);
+}
+
 TEST_CASE("Adam: the first step by hand")
 {
     // t = 1: m = (1 - b1) g, v = (1 - b2) g^2, so m / (1 - b1) / (sqrt(v / (1 - b2)) + eps) = g / (|g| + eps).

@@ -73,6 +73,16 @@ TEST_CASE_TEMPLATE("AdamW: matches torch.optim.AdamW (thesis groups, lr set befo
     optim_test::check_optimizer_case<T>("adamw", make_adamw<T>);
 }
 
+TEST_CASE("AdamW: options default to torch.optim.AdamW's")
+{
+    const AdamWOptions o;  // Adam and AdamW share one options template: only weight_decay's default differs
+    CHECK(o.lr == 1e-3);
+    CHECK(o.beta1 == 0.9);
+    CHECK(o.beta2 == 0.999);
+    CHECK(o.eps == 1e-8);
+    CHECK(o.weight_decay == 0.01);
+}
+
 TEST_CASE_TEMPLATE("AdamW: matches torch.optim.AdamW (PPO settings, other betas)", T, float, double)
 {
     optim_test::check_optimizer_case<T>("adamw_ppo", make_adamw<T>);

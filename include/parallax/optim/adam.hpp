@@ -15,38 +15,12 @@
 
 namespace parallax::optim {
 
-struct AdamOptions {
-    double lr = 1e-3;
-    double beta1 = 0.9;
-    double beta2 = 0.999;
-    double eps = 1e-8;
-    double weight_decay = 0.0;  // coupled (L2): torch.optim.Adam's default is 0
-
-    template <class V>
-    void fields(V& v)
-    {
-        v("lr", lr);
-        v("beta1", beta1);
-        v("beta2", beta2);
-        v("eps", eps);
-        v("weight_decay", weight_decay);
-    }
-};
+using AdamOptions = detail::AdamOptionsFor<false>;
 
 template <class T = float>
 class Adam : public detail::AdamCore<T, false> {
 public:
-    explicit Adam(ParamList<T> params, const AdamOptions& o = {}, const std::vector<ParamGroup>& groups = {},
-                  ThreadPool* pool = nullptr)
-        : detail::AdamCore<T, false>(std::move(params), o.beta1, o.beta2, o.eps, o.lr, o.weight_decay, groups, pool)
-    {
-    }
-    template <ParameterHolder Net>
-    explicit Adam(Net& net, const AdamOptions& o = {}, const std::vector<ParamGroup>& groups = {},
-                  ThreadPool* pool = nullptr)
-        : Adam(ParamList<T>(net), o, groups, pool)
-    {
-    }
+    using detail::AdamCore<T, false>::AdamCore;
 };
 
 template <ParameterHolder Net>

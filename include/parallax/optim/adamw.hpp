@@ -15,38 +15,12 @@
 
 namespace parallax::optim {
 
-struct AdamWOptions {
-    double lr = 1e-3;
-    double beta1 = 0.9;
-    double beta2 = 0.999;
-    double eps = 1e-8;
-    double weight_decay = 1e-2;  // decoupled: torch.optim.AdamW's default
-
-    template <class V>
-    void fields(V& v)
-    {
-        v("lr", lr);
-        v("beta1", beta1);
-        v("beta2", beta2);
-        v("eps", eps);
-        v("weight_decay", weight_decay);
-    }
-};
+using AdamWOptions = detail::AdamOptionsFor<true>;
 
 template <class T = float>
 class AdamW : public detail::AdamCore<T, true> {
 public:
-    explicit AdamW(ParamList<T> params, const AdamWOptions& o = {}, const std::vector<ParamGroup>& groups = {},
-                   ThreadPool* pool = nullptr)
-        : detail::AdamCore<T, true>(std::move(params), o.beta1, o.beta2, o.eps, o.lr, o.weight_decay, groups, pool)
-    {
-    }
-    template <ParameterHolder Net>
-    explicit AdamW(Net& net, const AdamWOptions& o = {}, const std::vector<ParamGroup>& groups = {},
-                   ThreadPool* pool = nullptr)
-        : AdamW(ParamList<T>(net), o, groups, pool)
-    {
-    }
+    using detail::AdamCore<T, true>::AdamCore;
 };
 
 template <ParameterHolder Net>

@@ -1,10 +1,11 @@
-// parallax/optim/detail/adam_core.hpp: the Adam update shared by Adam and AdamW (implementation only).
+// parallax/optim/detail/adam_core.hpp: Adam and AdamW in one (implementation only): options, constructors,
+// update and state, so optim/adam.hpp and optim/adamw.hpp are their comments and a name each.
 //
 // Moment buffers exp_avg and exp_avg_sq are two aligned flat arrays over ParamList's padded index
 // space, allocated once; step() walks fixed blocks of it (across the pool when given), so it never
 // allocates and its bits do not depend on the thread count. `Decoupled` picks AdamW's p *= 1 - lr wd
 // over Adam's g += wd p (Loshchilov & Hutter 2019, Alg. 2).
-//   parallax::optim::detail::AdamCore<float, true> core(params, 0.9, 0.999, 1e-8, 1e-3, 0.01, {}, nullptr);
+//   parallax::optim::detail::AdamCore<float, true> core(params, {.lr = 1e-3, .weight_decay = 0.01});
 //   core.step();
 #pragma once
 
@@ -12,20 +13,63 @@
 #include "parallax/core/tensor.hpp"
 #include "parallax/optim/detail/optimizer_base.hpp"
 #include "parallax/optim/detail/update_kernels.hpp"
+#include "parallax/optim/param_groups.hpp"
+#include "parallax/optim/param_list.hpp"
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 namespace parallax::optim::detail {
+
+// AdamOptions (Decoupled = false) and AdamWOptions (true): the same fields; only the default weight
+// decay differs, each PyTorch's own.
+template <bool Decoupled>
+struct AdamOptionsFor {
+    double lr = 1e-3;
+    double beta1 = 0.9;
+    double beta2 = 0.999;
+    double eps = 1e-8;
+    double weight_decay = Decoupled ? 1e-2 : 0.0;  // AdamW: decoupled, default 1e-2; Adam: coupled (L2), default 0
+
+    template <class V>
+    void fields(V& v)
+    {
+        v("lr", lr);
+        v("beta1", beta1);
+        v("beta2", beta2);
+        v("eps", eps);
+        v("weight_decay", weight_decay);
+    }
+};
 
 template <class T, bool Decoupled>
 class AdamCore : public OptimizerBase<T> {
     using Base = OptimizerBase<T>;
 
 public:
+    using options_type = AdamOptionsFor<Decoupled>;
+
+    // Adam and AdamW inherit these two: from a ParamList, or from any net (its visit_parameters).
+    explicit AdamCore(ParamList<T> params, const options_type& o = {}, const std::vector<ParamGroup>& groups = {},
+                      ThreadPool* pool = nullptr)
+        : Base(std::move(params), o.lr, o.weight_decay, groups, pool), beta1_(o.beta1), beta2_(o.beta2), eps_(o.eps),
+          exp_avg_(this->params_.padded_size()), exp_avg_sq_(this->params_.padded_size())
+    {
+        PARALLAX_ASSERT(o.beta1 >= 0 && o.beta1 < 1 && o.beta2 >= 0 && o.beta2 < 1,
+                        "parallax::optim::Adam: betas must lie in [0, 1)");
+        PARALLAX_ASSERT(o.eps >= 0, "parallax::optim::Adam: eps must be >= 0");
+    }
+    template <ParameterHolder Net>
+    explicit AdamCore(Net& net, const options_type& o = {}, const std::vector<ParamGroup>& groups = {},
+                      ThreadPool* pool = nullptr)
+        : AdamCore(ParamList<T>(net), o, groups, pool)
+    {
+    }
+
     double beta1() const noexcept { return beta1_; }
     double beta2() const noexcept { return beta2_; }
     double eps() const noexcept { return eps_; }
@@ -55,17 +99,6 @@ public:
             Base::visit_one(f, p.name, ".exp_avg_sq", std::span<T>(exp_avg_sq_.data() + p.offset, p.size));
         }
         this->visit_steps(f);
-    }
-
-protected:
-    AdamCore(ParamList<T> params, double beta1, double beta2, double eps, double lr, double weight_decay,
-             const std::vector<ParamGroup>& groups, ThreadPool* pool)
-        : Base(std::move(params), lr, weight_decay, groups, pool), beta1_(beta1), beta2_(beta2), eps_(eps),
-          exp_avg_(this->params_.padded_size()), exp_avg_sq_(this->params_.padded_size())
-    {
-        PARALLAX_ASSERT(beta1 >= 0 && beta1 < 1 && beta2 >= 0 && beta2 < 1,
-                        "parallax::optim::Adam: betas must lie in [0, 1)");
-        PARALLAX_ASSERT(eps >= 0, "parallax::optim::Adam: eps must be >= 0");
     }
 
 private:
