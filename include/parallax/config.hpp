@@ -26,6 +26,20 @@
 #define PARALLAX_RESTRICT
 #endif
 
+// GCC 12.2 reports its own AVX-512 intrinsics' `__Y = __Y` idiom as uninitialised (GCC PR 105593,
+// fixed in GCC 13) once xsimd inlines them. PARALLAX_XSIMD_WARNINGS_OFF ... PARALLAX_XSIMD_WARNINGS_ON
+// bracket xsimd's include (core/detail/xsimd.hpp) and our xsimd kernels, so the false positive is
+// silenced there and nowhere else.
+#if defined(__GNUC__) && !defined(__clang__)
+#define PARALLAX_XSIMD_WARNINGS_OFF                                                                   \
+    _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wuninitialized\"") \
+        _Pragma("GCC diagnostic ignored \"-Wmaybe-uninitialized\"")
+#define PARALLAX_XSIMD_WARNINGS_ON _Pragma("GCC diagnostic pop")
+#else
+#define PARALLAX_XSIMD_WARNINGS_OFF
+#define PARALLAX_XSIMD_WARNINGS_ON
+#endif
+
 namespace parallax {
 
 inline constexpr int version_major = PARALLAX_VERSION_MAJOR;

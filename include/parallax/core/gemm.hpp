@@ -13,22 +13,10 @@
 #pragma once
 
 #include "parallax/config.hpp"
+#include "parallax/core/detail/xsimd.hpp"
 #include "parallax/core/thread_pool.hpp"
 
 #include <Eigen/Core>
-#if !defined(PARALLAX_NO_SIMD)
-// GCC 12.2 reports its own AVX-512 intrinsics' `__Y = __Y` idiom as uninitialised (GCC PR 105593)
-// once xsimd inlines them; the pragmas silence that false positive for xsimd and the kernel only.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
-#include <xsimd/xsimd.hpp>
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
-#endif
 
 #include <algorithm>
 #include <cstddef>

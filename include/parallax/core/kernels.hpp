@@ -10,21 +10,9 @@
 #pragma once
 
 #include "parallax/config.hpp"
+#include "parallax/core/detail/xsimd.hpp"
 #include "parallax/core/thread_pool.hpp"
 
-#if !defined(PARALLAX_NO_SIMD)
-// GCC 12.2 reports its own AVX-512 intrinsics' `__Y = __Y` idiom as uninitialised (GCC PR 105593)
-// once xsimd inlines them; the pragmas silence that false positive for xsimd and our kernels only.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
-#include <xsimd/xsimd.hpp>
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
-#endif
 
 #include <algorithm>
 #include <cmath>
@@ -227,12 +215,8 @@ namespace detail {
 template <class T>
 inline constexpr bool has_simd = xsimd::has_simd_register<T, xsimd::default_arch>::value;
 
-// The xsimd twins of the reference kernels; only instantiated when has_simd<T>. (Pragmas: see the include.)
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
+// The xsimd twins of the reference kernels; only instantiated when has_simd<T>.
+PARALLAX_XSIMD_WARNINGS_OFF
 namespace fast {
 
 template <class T>
@@ -487,9 +471,7 @@ void layer_norm_row_backward(const T* x, const T* dy, const T* w, RowStats<T> st
 }
 
 }  // namespace fast
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+PARALLAX_XSIMD_WARNINGS_ON
 #else
 template <class T>
 inline constexpr bool has_simd = false;

@@ -111,11 +111,7 @@ void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T
 }  // namespace reference
 
 #if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
+PARALLAX_XSIMD_WARNINGS_OFF
 namespace fast {
 
 template <class T>
@@ -225,9 +221,7 @@ void attention_backward(const T* q, const T* k, const T* vt, const T* p, const T
 }
 
 }  // namespace fast
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+PARALLAX_XSIMD_WARNINGS_ON
 #endif
 
 template <class T, std::size_t N, std::size_t D>
