@@ -366,6 +366,12 @@ inline void bt_prepare_row(const std::uint8_t* il, const std::uint8_t* ir, std::
         sc.v[j] = ir[xr], sc.lo[j] = sc.rr[xr].lo, sc.hi[j] = sc.rr[xr].hi;
     }
 }
+// bt_cost of left pixel x and the candidate at j of bt_prepare_row's reversed right row (the values
+// there are the 8-bit pixels and ranges, widened).
+inline std::uint16_t bt_cost_prepared(std::uint8_t il, BtRange rl, const BtRowScratch& sc, std::size_t j) noexcept
+{
+    return bt_cost(il, rl, std::uint8_t(sc.v[j]), BtRange{std::uint8_t(sc.lo[j]), std::uint8_t(sc.hi[j])});
+}
 // Scalar reference: the definition, pixel by pixel.
 inline void bt_cost_row_scalar(const std::uint8_t* il, const std::uint8_t* ir, std::size_t width, std::size_t dmin, std::size_t d_count,
                                std::uint16_t* c, BtRowScratch& sc)
@@ -381,9 +387,11 @@ inline void bt_cost_row_scalar(const std::uint8_t* il, const std::uint8_t* ir, s
 }
 // out[i] = min(sum_k rows[k][i], cap), saturating: the box sums of the BT cost, horizontal (rows =
 // the costs of columns x-r..x+r, n = D) and vertical (rows = the horizontal sums of rows y-r..y+r).
-inline void sum_rows_scalar(const std::uint16_t* const* rows, std::size_t count, std::uint16_t* out, std::size_t n, std::uint16_t cap) noexcept
+// From `first` on only, so the vector kernel's tail is this loop.
+inline void sum_rows_scalar(const std::uint16_t* const* rows, std::size_t count, std::uint16_t* out, std::size_t n, std::uint16_t cap,
+                            std::size_t first = 0) noexcept
 {
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t i = first; i < n; ++i) {
         std::uint32_t acc = 0;
         for (std::size_t k = 0; k < count; ++k) acc += rows[k][i];
         out[i] = static_cast<std::uint16_t>(std::min<std::uint32_t>(acc, cap));
@@ -411,11 +419,7 @@ inline void bt_cost_row_simd(const std::uint8_t* il, std::size_t width, std::siz
             const B dr = xsimd::max(xsimd::ssub(vv, u1), xsimd::ssub(u0, vv));
             xsimd::min(dl, dr).store_unaligned(cx + d);
         }
-        for (; d < d_count; ++d) {
-            const int dl = std::max({0, int(il[x]) - int(hi[d]), int(lo[d]) - int(il[x])});
-            const int dr = std::max({0, int(v[d]) - int(sc.rl[x].hi), int(sc.rl[x].lo) - int(v[d])});
-            cx[d] = std::uint16_t(std::min(dl, dr));
-        }
+        for (; d < d_count; ++d) cx[d] = bt_cost_prepared(il[x], sc.rl[x], sc, at + d);
     }
 }
 inline void sum_rows_simd(const std::uint16_t* const* rows, std::size_t count, std::uint16_t* out, std::size_t n, std::uint16_t cap) noexcept
@@ -434,23 +438,14 @@ inline void sum_rows_simd(const std::uint16_t* const* rows, std::size_t count, s
         for (std::size_t k = 1; k < count; ++k) acc = xsimd::sadd(acc, B::load_unaligned(rows[k] + i));
         xsimd::min(acc, vcap).store_unaligned(out + i);
     }
-    for (; i < n; ++i) {
-        std::uint32_t acc = 0;
-        for (std::size_t k = 0; k < count; ++k) acc += rows[k][i];
-        out[i] = static_cast<std::uint16_t>(std::min<std::uint32_t>(acc, cap));
-    }
+    sum_rows_scalar(rows, count, out, n, cap, i);
 }
 #else
 inline void bt_cost_row_simd(const std::uint8_t* il, std::size_t width, std::size_t dmin, std::size_t d_count, std::uint16_t* c,
                              const BtRowScratch& sc) noexcept
 {
     for (std::size_t x = 0; x < width; ++x)
-        for (std::size_t d = 0; d < d_count; ++d) {
-            const std::size_t j = width - 1 - x + dmin + d;
-            const int dl = std::max({0, int(il[x]) - int(sc.hi[j]), int(sc.lo[j]) - int(il[x])});
-            const int dr = std::max({0, int(sc.v[j]) - int(sc.rl[x].hi), int(sc.rl[x].lo) - int(sc.v[j])});
-            c[x * d_count + d] = std::uint16_t(std::min(dl, dr));
-        }
+        for (std::size_t d = 0; d < d_count; ++d) c[x * d_count + d] = bt_cost_prepared(il[x], sc.rl[x], sc, width - 1 - x + dmin + d);
 }
 inline void sum_rows_simd(const std::uint16_t* const* rows, std::size_t count, std::uint16_t* out, std::size_t n, std::uint16_t cap) noexcept
 {
