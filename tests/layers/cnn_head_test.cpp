@@ -1,6 +1,7 @@
 #include "parallax/layers/cnn_head.hpp"
 
 #include "parallax/autodiff/grad_check.hpp"
+#include "layer_checks.hpp"
 #include "naive_cnn.hpp"
 #include "round_trip.hpp"
 
@@ -10,6 +11,7 @@
 #include <vector>
 
 using namespace parallax;
+using namespace layer_checks;
 
 using Head = CnnHeadLayer<Shape<4, 5, 6>, 3, double>;
 
@@ -20,9 +22,7 @@ TEST_CASE("CnnHead: shapes and names")
     static_assert(std::is_same_v<CnnHead<>::bind<Shape<64, 64, 56>>::out_shape, Shape<64, 64, 3>>);
     Head h;
     CHECK(parameter_count(h) == 3 * 6 + 3);
-    std::vector<std::string> names;
-    h.visit_parameters([&](std::string_view n, auto&) { names.emplace_back(n); });
-    CHECK(names == std::vector<std::string>{"weight", "bias"});
+    CHECK(parameter_names(h) == std::vector<std::string>{"weight", "bias"});
 }
 
 TEST_CASE("CnnHead: forward is sigmoid(conv1x1(x) + b)")
@@ -30,8 +30,7 @@ TEST_CASE("CnnHead: forward is sigmoid(conv1x1(x) + b)")
     Rng rng(1);
     Head h;
     h.init(rng);
-    Tensor<Shape<4, 5, 6>, double> x(2), dummy;
-    fill_normal(x, rng, 0.0, 2.0);
+    const auto x = random_input<Shape<4, 5, 6>>(2, rng, 2.0);
     Tensor<Shape<4, 5, 3>, double> y;
     Head::Cache c;
     Context ctx;
@@ -47,8 +46,7 @@ TEST_CASE("CnnHead: gradients match finite differences")
     Head h;
     h.init(rng);
     fill_normal(h.conv.weight.value, rng, 0.0, 1.0);
-    Tensor<Shape<4, 5, 6>, double> x(2);
-    fill_normal(x, rng, 0.0, 1.0);
+    const auto x = random_input<Shape<4, 5, 6>>(2, rng);
     Context ctx;
     const auto rep = grad_check(h, x, ctx, 1e-6, 32);
     INFO(rep.worst);
@@ -60,13 +58,5 @@ TEST_CASE("CnnHead: save/load round trip")
     Rng rng(3);
     Head a;
     a.init(rng);
-    Tensor<Shape<4, 5, 6>, double> x(1);
-    fill_normal(x, rng, 0.0, 1.0);
-    check_round_trip(a, x, [](Head& l, const Tensor<Shape<4, 5, 6>, double>& in) {
-        Head::Cache c;
-        Context ctx;
-        Tensor<Shape<4, 5, 3>, double> y;
-        l.forward(in, y, c, ctx);
-        return y;
-    });
+    check_round_trip(a, random_input<Shape<4, 5, 6>>(1, rng), eval_forward<Head>);
 }

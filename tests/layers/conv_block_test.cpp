@@ -1,7 +1,7 @@
 #include "parallax/layers/conv_block.hpp"
 
-#include "parallax/autodiff/grad_check.hpp"
 #include "backward_parameters_check.hpp"
+#include "layer_checks.hpp"
 #include "naive_cnn.hpp"
 #include "round_trip.hpp"
 
@@ -11,6 +11,7 @@
 #include <vector>
 
 using namespace parallax;
+using namespace layer_checks;
 
 using Block = ConvBlockLayer<Shape<5, 6, 3>, 4, double>;
 
@@ -18,12 +19,8 @@ namespace {
 void randomise(Block& b, Rng& rng)
 {
     b.init(rng);
-    for (auto* n : {&b.norm1, &b.norm4}) {
-        fill_uniform(n->weight.value, rng, 0.5, 1.5);
-        fill_normal(n->bias.value, rng, 0.0, 0.5);
-        fill_normal(n->running_mean, rng, 0.0, 0.3);
-        fill_uniform(n->running_var, rng, 0.5, 2.0);
-    }
+    randomise_norm(b.norm1, rng);
+    randomise_norm(b.norm4, rng);
 }
 }  // namespace
 
@@ -36,13 +33,10 @@ TEST_CASE("ConvBlock: shapes, parameter and buffer names")
     Block b;
     // As PyTorch counts conv_block(3, 4): two convs with bias, two affine norms.
     CHECK(parameter_count(b) == (4 * 3 * 9 + 4) + 2 * 4 + (4 * 4 * 9 + 4) + 2 * 4);
-    std::vector<std::string> names, buffers;
-    b.visit_parameters([&](std::string_view n, auto&) { names.emplace_back(n); });
-    b.visit_buffers([&](std::string_view n, auto&) { buffers.emplace_back(n); });
-    CHECK(names == std::vector<std::string>{"conv.0.weight", "conv.0.bias", "conv.1.weight", "conv.1.bias", "conv.3.weight",
-                                            "conv.3.bias", "conv.4.weight", "conv.4.bias"});
-    CHECK(buffers == std::vector<std::string>{"conv.1.running_mean", "conv.1.running_var", "conv.4.running_mean",
-                                              "conv.4.running_var"});
+    CHECK(parameter_names(b) == std::vector<std::string>{"conv.0.weight", "conv.0.bias", "conv.1.weight", "conv.1.bias",
+                                                         "conv.3.weight", "conv.3.bias", "conv.4.weight", "conv.4.bias"});
+    CHECK(buffer_names(b) == std::vector<std::string>{"conv.1.running_mean", "conv.1.running_var", "conv.4.running_mean",
+                                                      "conv.4.running_var"});
 }
 
 TEST_CASE("ConvBlock: forward matches conv, BN, ReLU written out (eval and train)")
@@ -50,8 +44,7 @@ TEST_CASE("ConvBlock: forward matches conv, BN, ReLU written out (eval and train
     Rng rng(1);
     Block b;
     randomise(b, rng);
-    Tensor<Shape<5, 6, 3>, double> x(2);
-    fill_normal(x, rng, 0.0, 1.0);
+    const auto x = random_input<Shape<5, 6, 3>>(2, rng);
     for (const bool train : {false, true}) {
         CAPTURE(train);
         Block::Cache c;
@@ -74,15 +67,8 @@ TEST_CASE("ConvBlock: gradients match finite differences (eval and train)")
     Rng rng(2);
     Block b;
     randomise(b, rng);
-    Tensor<Shape<5, 6, 3>, double> x(2);
-    fill_normal(x, rng, 0.0, 1.0);
-    for (const bool train : {false, true}) {
-        CAPTURE(train);
-        Context ctx{train ? Mode::train : Mode::eval, nullptr, Rng(0)};
-        const auto rep = grad_check(b, x, ctx, 1e-6, 24);
-        INFO(rep.worst);
-        CHECK(rep.max_error < 1e-6);
-    }
+    const auto x = random_input<Shape<5, 6, 3>>(2, rng);
+    check_gradients_in_both_modes(b, x, 0, 24, 1e-6);
 }
 
 TEST_CASE("ConvBlock: backward_parameters accumulates backward's parameter gradients, bit for bit")
@@ -90,8 +76,7 @@ TEST_CASE("ConvBlock: backward_parameters accumulates backward's parameter gradi
     Rng rng(4);
     Block b;
     randomise(b, rng);
-    Tensor<Shape<5, 6, 3>, double> x(2);
-    fill_normal(x, rng, 0.0, 1.0);
+    const auto x = random_input<Shape<5, 6, 3>>(2, rng);
     for (const bool train : {false, true}) check_backward_parameters(b, x, Context{train ? Mode::train : Mode::eval, nullptr, Rng(0)});
 }
 
@@ -100,13 +85,6 @@ TEST_CASE("ConvBlock: save/load round trip keeps parameters and running statisti
     Rng rng(3);
     Block a;
     randomise(a, rng);
-    Tensor<Shape<5, 6, 3>, double> x(1);
-    fill_normal(x, rng, 0.0, 1.0);
-    check_round_trip(a, x, [](Block& l, const Tensor<Shape<5, 6, 3>, double>& in) {
-        Block::Cache c;
-        Context ctx;  // eval: the output depends on the running statistics
-        Tensor<Shape<5, 6, 4>, double> y;
-        l.forward(in, y, c, ctx);
-        return y;
-    });
+    const auto x = random_input<Shape<5, 6, 3>>(1, rng);
+    check_round_trip(a, x, eval_forward<Block>);  // eval: the output depends on the running statistics
 }

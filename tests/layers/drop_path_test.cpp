@@ -1,12 +1,11 @@
 #include "parallax/layers/drop_path.hpp"
 
-#include "parallax/autodiff/grad_check.hpp"
-#include "parallax/io/serialize.hpp"
+#include "dropout_checks.hpp"
+#include "layer_checks.hpp"
 
 #include <doctest/doctest.h>
 
 #include <cmath>
-#include <sstream>
 
 using namespace parallax;
 
@@ -83,23 +82,7 @@ TEST_CASE("DropPath: the dropped fraction of samples is the rate")
 
 TEST_CASE("DropPath: the noise depends on the seed and the call order, not on the thread count")
 {
-    Rng rng(2);
-    DropPathLayer<Shape<64, 16>, float> l;
-    l.rate = 0.5f;
-    Tensor<Shape<64, 16>, float> x(33), y1, y2, y3;
-    fill_normal(x, rng, 0.f, 1.f);
-    DropPathLayer<Shape<64, 16>, float>::Cache c;
-    ThreadPool pool(2);
-    Context serial{Mode::train, nullptr, Rng(3)}, parallel{Mode::train, &pool, Rng(3)};
-    l.forward(x, y1, c, serial);
-    l.forward(x, y2, c, parallel);
-    bool same = true;
-    for (std::size_t i = 0; i < y1.size(); ++i) same = same && y1[i] == y2[i];
-    CHECK(same);
-    l.forward(x, y3, c, serial);
-    bool differs = false;
-    for (std::size_t i = 0; i < y1.size(); ++i) differs = differs || y1[i] != y3[i];
-    CHECK(differs);
+    dropout_checks::check_noise_is_seeded<DropPathLayer<Shape<64, 16>, float>>(0.5f, 33);
 }
 
 TEST_CASE("DropPath: gradients match finite differences (train and eval)")
@@ -107,22 +90,8 @@ TEST_CASE("DropPath: gradients match finite differences (train and eval)")
     Rng rng(4);
     DP l;
     l.rate = 0.4f;
-    Tensor<Shape<4, 3>, double> x(8);
-    fill_normal(x, rng, 0.0, 1.0);
-    for (Mode mode : {Mode::train, Mode::eval}) {
-        Context ctx{mode, nullptr, Rng(9)};
-        auto rep = grad_check(l, x, ctx, 1e-6, 96);
-        INFO(rep.worst);
-        CHECK(rep.checked == 96);
-        CHECK(rep.max_error < 1e-8);
-    }
+    const auto x = layer_checks::random_input<Shape<4, 3>>(8, rng);
+    layer_checks::check_gradients_in_both_modes(l, x, 9, 96, 1e-8, 96);
 }
 
-TEST_CASE("DropPath: save/load round trip (nothing to store)")
-{
-    DP a, b;
-    std::stringstream s;
-    io::save_state(a, s);
-    CHECK(io::collect_state(a).empty());
-    io::load_state(b, s, "memory");
-}
+TEST_CASE("DropPath: save/load round trip (nothing to store)") { dropout_checks::check_nothing_to_store<DP>(); }

@@ -1,12 +1,11 @@
 #include "parallax/layers/dropout.hpp"
 
-#include "parallax/autodiff/grad_check.hpp"
-#include "parallax/io/serialize.hpp"
+#include "dropout_checks.hpp"
+#include "layer_checks.hpp"
 
 #include <doctest/doctest.h>
 
 #include <cmath>
-#include <sstream>
 
 using namespace parallax;
 
@@ -85,23 +84,7 @@ TEST_CASE("Dropout: the kept fraction is 1 - rate and the mean is preserved")
 
 TEST_CASE("Dropout: the noise depends on the seed and the call order, not on the thread count")
 {
-    Rng rng(2);
-    DropoutLayer<Shape<32, 32, 8>, float> l;
-    l.rate = 0.4f;
-    Tensor<Shape<32, 32, 8>, float> x(9), y1, y2, y3;
-    fill_normal(x, rng, 0.f, 1.f);
-    DropoutLayer<Shape<32, 32, 8>, float>::Cache c;
-    ThreadPool pool(2);
-    Context serial{Mode::train, nullptr, Rng(3)}, parallel{Mode::train, &pool, Rng(3)};
-    l.forward(x, y1, c, serial);
-    l.forward(x, y2, c, parallel);
-    bool same = true;
-    for (std::size_t i = 0; i < y1.size(); ++i) same = same && y1[i] == y2[i];
-    CHECK(same);
-    l.forward(x, y3, c, serial);  // the next call draws new noise
-    bool differs = false;
-    for (std::size_t i = 0; i < y1.size(); ++i) differs = differs || y1[i] != y3[i];
-    CHECK(differs);
+    dropout_checks::check_noise_is_seeded<DropoutLayer<Shape<32, 32, 8>, float>>(0.4f, 9);
 }
 
 TEST_CASE("Dropout: gradients match finite differences (train and eval)")
@@ -109,23 +92,8 @@ TEST_CASE("Dropout: gradients match finite differences (train and eval)")
     Rng rng(4);
     Drop l;
     l.rate = 0.3f;
-    Tensor<Shape<6, 5>, double> x(3);
-    fill_normal(x, rng, 0.0, 1.0);
-    for (Mode mode : {Mode::train, Mode::eval}) {
-        Context ctx{mode, nullptr, Rng(5)};
-        auto rep = grad_check(l, x, ctx, 1e-6, 90);
-        INFO(rep.worst);
-        CHECK(rep.checked == 90);
-        CHECK(rep.max_error < 1e-8);
-    }
+    const auto x = layer_checks::random_input<Shape<6, 5>>(3, rng);
+    layer_checks::check_gradients_in_both_modes(l, x, 5, 90, 1e-8, 90);
 }
 
-TEST_CASE("Dropout: save/load round trip (nothing to store)")
-{
-    Drop a, b;
-    std::stringstream s;
-    io::save_state(a, s);
-    CHECK(io::collect_state(a).empty());
-    io::load_state(b, s, "memory");
-    CHECK(b.rate == a.rate);
-}
+TEST_CASE("Dropout: save/load round trip (nothing to store)") { dropout_checks::check_nothing_to_store<Drop>(); }
