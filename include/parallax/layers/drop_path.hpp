@@ -10,10 +10,12 @@
 
 #include "parallax/core/kernels.hpp"
 #include "parallax/layers/concepts.hpp"
+#include "parallax/layers/detail/noise_gate.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 
 namespace parallax {
 
@@ -35,18 +37,10 @@ struct DropPathLayer {
     {
         // timm divides by keep = 0 at rate 1 (NaN); refuse it instead.
         PARALLAX_ASSERT(rate >= 0.f && rate < 1.f, "parallax::DropPath: rate must lie in [0, 1)");
-        y.resize(x.batch());
-        cache.active = false;
-        if (!ctx.training()) {
-            std::copy_n(x.data(), x.size(), y.data());
-            return;
-        }
-        const Rng call = ctx.next_rng();
-        if (rate == 0.f) {
-            std::copy_n(x.data(), x.size(), y.data());
-            return;
-        }
-        cache.active = true;
+        const std::optional<Rng> noise = detail::noise_or_copy(x, y, rate, ctx);
+        cache.active = noise.has_value();
+        if (!noise) return;
+        const Rng call = *noise;
         cache.keep = T(1) - T(rate);
         cache.mask.resize(x.batch());
         const T keep = cache.keep;

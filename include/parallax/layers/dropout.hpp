@@ -10,9 +10,11 @@
 
 #include "parallax/core/kernels.hpp"
 #include "parallax/layers/concepts.hpp"
+#include "parallax/layers/detail/noise_gate.hpp"
 
 #include <algorithm>
 #include <cstdint>
+#include <optional>
 
 namespace parallax {
 
@@ -32,18 +34,10 @@ struct DropoutLayer {
     void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& cache, Context& ctx) const
     {
         PARALLAX_ASSERT(rate >= 0.f && rate <= 1.f, "parallax::Dropout: rate must lie in [0, 1]");
-        y.resize(x.batch());
-        cache.active = false;
-        if (!ctx.training()) {
-            std::copy_n(x.data(), x.size(), y.data());
-            return;
-        }
-        const Rng call = ctx.next_rng();
-        if (rate == 0.f) {
-            std::copy_n(x.data(), x.size(), y.data());
-            return;
-        }
-        cache.active = true;
+        const std::optional<Rng> noise = detail::noise_or_copy(x, y, rate, ctx);
+        cache.active = noise.has_value();
+        if (!noise) return;
+        const Rng call = *noise;
         cache.mask.resize(x.batch());
         const float keep = 1.f - rate;
         const T scale = rate >= 1.f ? T(0) : T(1) / T(keep);
