@@ -192,8 +192,8 @@ int main(int argc, char** argv)
                                     world = make_world(cfg, rng);
                                 }
                                 const auto [cl, cr] = rig.cameras(poses[s][i].body_rotation, poses[s][i].body_position);
-                                render::render(world->scene, cl, left, {.supersample = cfg.supersample});
-                                render::render(world->scene, cr, right, {.supersample = cfg.supersample});
+                                render::draw(world->scene, cl, left, {.supersample = cfg.supersample});
+                                render::draw(world->scene, cr, right, {.supersample = cfg.supersample});
                                 depth.pixels.resize(left.depth.size());
                                 for (std::size_t p = 0; p < left.depth.size(); ++p) {
                                     const float mm = left.depth[p] * 1000.f;  // 0 = none: sky, or beyond 65.535 m

@@ -67,8 +67,8 @@ int main(int argc, char** argv)
     const Eigen::Vector3f body(-1.8f, float(cfg.y), float(cfg.z));
     const auto [lc, rc] = rig.cameras(q, body);
     render::RenderTarget left, right;
-    render::render(world.scene, lc, left, {.supersample = true});
-    render::render(world.scene, rc, right, {.supersample = true});
+    render::draw(world.scene, lc, left, {.supersample = true});
+    render::draw(world.scene, rc, right, {.supersample = true});
 
     const std::filesystem::path out(cfg.out);
     std::filesystem::create_directories(out);

@@ -43,8 +43,8 @@ void render_pair(const render::World& w, const render::StereoRig& rig, int i, re
     pose(i, q, p);
     const auto [cl, cr] = rig.cameras(q, p);
     if constexpr (std::is_same_v<Arch, xsimd::default_arch>) {
-        render::render(w.scene, cl, l);
-        render::render(w.scene, cr, r);
+        render::draw(w.scene, cl, l);
+        render::draw(w.scene, cr, r);
     } else {  // the scalar raster reference (visibility only: shading is the same code for both)
         render::detail::rasterize<Arch>(w.scene, cl, cl.intrinsics, l.raster);
         render::detail::rasterize<Arch>(w.scene, cr, cr.intrinsics, r.raster);

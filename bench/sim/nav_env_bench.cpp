@@ -73,8 +73,8 @@ int main(int argc, char** argv)
                 const MultirotorState& s = path[std::size_t(i) % path.size()];
                 const Eigen::Quaternionf q = s.attitude.cast<float>();
                 const Eigen::Vector3f p = s.position.cast<float>();
-                render::render(env.episode().world.scene, env.rig().left(q, p), l);
-                render::render(env.episode().world.scene, env.rig().right(q, p), rt);
+                render::draw(env.episode().world.scene, env.rig().left(q, p), l);
+                render::draw(env.episode().world.scene, env.rig().right(q, p), rt);
             }
         });
     }

@@ -95,7 +95,7 @@ TEST_CASE("render: depth and coverage match analytic ray casting")
         if (trial == 0) cam.look_at({0.f, 0.f, 1.5f}, {10.f, 0.f, 1.2f});
         else cam.look_at({1.f, -3.f, 2.5f}, {5.5f, 0.f, 0.8f});  // looking down: floor crosses the near plane
         RenderTarget t;
-        render(scene, cam, t);
+        draw(scene, cam, t);
         const int w = cam.intrinsics.width, h = cam.intrinsics.height;
         std::vector<int> truth(std::size_t(w * h)), drawn(std::size_t(w * h));
         std::vector<float> truth_depth(std::size_t(w * h));
@@ -152,7 +152,7 @@ TEST_CASE("render: a projected world point lands on the pixel where it is drawn"
         const float s = 0.6f * uvz->z() / cam.intrinsics.fx;  // 0.6 px across
         Scene scene;
         scene.add(make_box({s, s, s}).translate(p - Eigen::Vector3f(0.f, 0.f, 0.5f * s)), Material::solid({1.f, 1.f, 1.f}));
-        render(scene, cam, t);
+        draw(scene, cam, t);
         const int ex = int(std::lround(uvz->x())), ey = int(std::lround(uvz->y()));
         int covered = 0;
         for (int y = 0; y < 64; ++y)
@@ -177,7 +177,7 @@ TEST_CASE("render: back faces are culled unless the material is two-sided")
     for (auto& tri : inside_out.triangles) std::swap(tri[1], tri[2]);
     RenderTarget t;
     auto covered = [&](const Scene& s) {
-        render(s, cam, t);
+        draw(s, cam, t);
         int n = 0;
         for (float z : t.depth) n += std::isfinite(z);
         return n;
@@ -191,11 +191,11 @@ TEST_CASE("render: back faces are culled unless the material is two-sided")
     const int n = covered(front);
     CHECK(n > 20);
     // Inside out, the box's far faces turn towards the camera: drawn, but at the far face's depth.
-    render(back, cam, t);
+    draw(back, cam, t);
     CHECK(t.depth_at(16, 16) == doctest::Approx(5.5f).epsilon(1e-3));
-    render(front, cam, t);
+    draw(front, cam, t);
     CHECK(t.depth_at(16, 16) == doctest::Approx(4.5f).epsilon(1e-3));
-    render(both, cam, t);
+    draw(both, cam, t);
     CHECK(t.depth_at(16, 16) == doctest::Approx(4.5f).epsilon(1e-3));
 }
 
@@ -206,11 +206,11 @@ TEST_CASE("render: a subdivided plane leaves no holes and clipping keeps what is
     Camera cam = Camera::from_hfov(64, 64, 91.f);
     cam.look_at({0.3f, 0.2f, 1.f}, {0.3f, 0.2f, 0.f}, Eigen::Vector3f::UnitX());  // straight down, plane beyond the frustum
     RenderTarget t;
-    render(s, cam, t);
+    draw(s, cam, t);
     for (float z : t.depth) CHECK(z == doctest::Approx(1.f).epsilon(1e-4));
     // Looking ahead, the triangles under and behind the camera cross the near plane and are clipped.
     cam.look_at({0.3f, 0.2f, 0.8f}, {3.f, 0.25f, 0.5f});
-    render(s, cam, t);
+    draw(s, cam, t);
     int holes = 0;
     for (int y = 40; y < 64; ++y)  // below the horizon
         for (int x = 0; x < 64; ++x) holes += !std::isfinite(t.depth_at(x, y));
@@ -244,8 +244,8 @@ TEST_CASE("render: supersampling blends edges and keeps interior depth")
     Camera cam = Camera::from_hfov(32, 32, 60.f);
     cam.look_at({0.25f, 0.1f, 3.f}, {0.25f, 0.1f, 0.f}, Eigen::Vector3f::UnitX());
     RenderTarget plain, ss;
-    render(s, cam, plain);
-    render(s, cam, ss, {.supersample = true});
+    draw(s, cam, plain);
+    draw(s, cam, ss, {.supersample = true});
     int grey = 0, grey_plain = 0;
     for (std::size_t i = 0; i < ss.depth.size(); ++i) {
         CHECK(ss.depth[i] == doctest::Approx(plain.depth[i]).epsilon(0.01));
@@ -257,22 +257,32 @@ TEST_CASE("render: supersampling blends edges and keeps interior depth")
     CHECK(grey > grey_plain);
 }
 
-TEST_CASE("render: the same scene and camera give byte-identical frames; a reused target allocates nothing")
+TEST_CASE("render: the same scene and camera give byte-identical frames (also through the deprecated render::render); a reused target allocates nothing")
 {
     const Analytic a;
     const Scene scene = make_scene(a);
     Camera cam = Camera::from_hfov(48, 48, 91.f);
     cam.look_at({0.f, 0.f, 1.5f}, {10.f, 0.f, 1.2f});
-    RenderTarget t1, t2;
-    render(scene, cam, t1);
+    RenderTarget t1, t2, t3;
+    draw(scene, cam, t1);
     const auto* rgb = t1.rgb.data();
     const auto* z = t1.raster.inv_depth.data();
-    render(scene, cam, t1);
+    draw(scene, cam, t1);
     CHECK(t1.rgb.data() == rgb);
     CHECK(t1.raster.inv_depth.data() == z);
-    render(scene, cam, t2);
+    draw(scene, cam, t2);
     CHECK(t1.rgb == t2.rgb);
     CHECK(std::memcmp(t1.depth.data(), t2.depth.data(), t1.depth.size() * sizeof(float)) == 0);
+#if defined(__GNUC__) || defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdeprecated-declarations"  // render::render, kept for one release, is draw
+#endif
+    render(scene, cam, t3);
+#if defined(__GNUC__) || defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+    CHECK(t1.rgb == t3.rgb);
+    CHECK(std::memcmp(t1.depth.data(), t3.depth.data(), t1.depth.size() * sizeof(float)) == 0);
 }
 
 TEST_CASE("render: occlusion culling skips hidden objects and nothing else")
@@ -284,7 +294,7 @@ TEST_CASE("render: occlusion culling skips hidden objects and nothing else")
         s.add(make_box({0.5f, 3.f, 2.f}).translate({4.f, 0.f, 0.f}), Material::solid({0.9f, 0.9f, 0.9f}));
         if (with_far) s.add(make_box({0.5f, 0.5f, 1.f}).translate({9.f, far_y, 0.5f}), Material::solid({0.9f, 0.1f, 0.1f}));
         RenderTarget t;
-        render(s, cam, t);
+        draw(s, cam, t);
         return t;
     };
     const RenderTarget without = frame(false, 0.f), hidden = frame(true, 0.f), peeking = frame(true, 4.5f);
@@ -312,7 +322,7 @@ TEST_CASE("render: span shading (SIMD noise, per-triangle constants) matches sha
         Camera cam = Camera::from_hfov(trial ? 61 : 96, trial ? 37 : 64, 91.f);  // odd sizes: partial spans
         cam.look_at({0.f, 0.f, 1.5f}, {10.f, 0.f, 1.2f + float(trial)});
         RenderTarget t, scalar;
-        render(s, cam, t);
+        draw(s, cam, t);
         detail::render_frame<xsimd::unavailable>(s, cam, scalar, {});
         const auto& k = cam.intrinsics;
         int off = 0, sky = 0;

@@ -27,7 +27,7 @@ std::vector<std::uint8_t> frame(const World& w)
 {
     const auto rig = StereoRig::asymmetric(Intrinsics::from_hfov(64, 64, 91.f));
     RenderTarget t;
-    render(w.scene, rig.left(Eigen::Quaternionf::Identity(), {-1.8f, 0.f, 3.f}), t);
+    draw(w.scene, rig.left(Eigen::Quaternionf::Identity(), {-1.8f, 0.f, 3.f}), t);
     return t.rgb;
 }
 }  // namespace

@@ -49,8 +49,8 @@ TEST_CASE("StereoRig: the right view warped by the left view's disparity matches
     const Eigen::Quaternionf q(Eigen::AngleAxisf(0.2f, Eigen::Vector3f::UnitZ()));
     const auto [lc, rc] = rig.cameras(q, Eigen::Vector3f(-1.8f, 0.5f, 2.7f));
     RenderTarget left, right;
-    render(world.scene, lc, left, {.supersample = true});
-    render(world.scene, rc, right, {.supersample = true});
+    draw(world.scene, lc, left, {.supersample = true});
+    draw(world.scene, rc, right, {.supersample = true});
     std::vector<float> disparity;
     rig.disparity_map(left, disparity);
     const int w = 96, h = 96;

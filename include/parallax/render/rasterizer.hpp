@@ -1,4 +1,4 @@
-// parallax/render/rasterizer.hpp: render(scene, camera, target): one frame, single-threaded.
+// parallax/render/rasterizer.hpp: draw(scene, camera, target): one frame, single-threaded.
 //
 // Pipeline (tinyrenderer's names, no global state): cull objects by bounding sphere against the
 // view frustum, pick a level of detail, transform vertices to the camera frame, cull back faces,
@@ -11,7 +11,7 @@
 // Edge functions are evaluated per pixel from a canonical vertex order with a top-left rule, so
 // triangles that share an edge never both draw, nor both miss, a pixel on it.
 //   parallax::render::RenderTarget target(64, 64);
-//   parallax::render::render(scene, camera, target, {.supersample = true});
+//   parallax::render::draw(scene, camera, target, {.supersample = true});
 #pragma once
 
 #include "parallax/render/camera.hpp"
@@ -718,9 +718,16 @@ inline void render_frame(const Scene& scene, const Camera& camera, RenderTarget&
 }  // namespace detail
 
 // Renders `scene` seen by `camera` into `target` (resized to the camera's resolution if needed).
-inline void render(const Scene& scene, const Camera& camera, RenderTarget& target, const RenderOptions& options = {})
+inline void draw(const Scene& scene, const Camera& camera, RenderTarget& target, const RenderOptions& options = {})
 {
     detail::render_frame<xsimd::default_arch>(scene, camera, target, options);
+}
+
+// The old name, kept for one release: `render::render` read as the namespace under `using namespace parallax`.
+[[deprecated("parallax::render::render is renamed parallax::render::draw; the old name goes in the next release")]]
+inline void render(const Scene& scene, const Camera& camera, RenderTarget& target, const RenderOptions& options = {})
+{
+    draw(scene, camera, target, options);
 }
 
 }  // namespace parallax::render

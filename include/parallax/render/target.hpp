@@ -5,7 +5,7 @@
 // is seen). Keep one target per eye and environment and reuse it: after the first frame of a given
 // size nothing is allocated.
 //   parallax::render::RenderTarget left(64, 64);
-//   parallax::render::render(scene, rig_left_camera, left);   // then left.rgb, left.depth
+//   parallax::render::draw(scene, rig_left_camera, left);   // then left.rgb, left.depth
 #pragma once
 
 #include "parallax/config.hpp"

@@ -301,8 +301,8 @@ private:
     {
         const Eigen::Quaternionf q = state_.attitude.cast<float>();
         const Eigen::Vector3f pos = state_.position.cast<float>();
-        render::render(episode_.world.scene, rig_.left(q, pos), left_, {p_.supersample});
-        if (p_.render_right) render::render(episode_.world.scene, rig_.right(q, pos), right_, {p_.supersample});
+        render::draw(episode_.world.scene, rig_.left(q, pos), left_, {p_.supersample});
+        if (p_.render_right) render::draw(episode_.world.scene, rig_.right(q, pos), right_, {p_.supersample});
         to_float_image(left_, result_.observation.image.data());
 
         const Eigen::Matrix3d r_t = state_.attitude.toRotationMatrix().transpose();
