@@ -33,11 +33,7 @@ TEST_CASE_TEMPLATE("Adam: matches torch.optim.Adam (coupled decay, a group with 
 TEST_CASE("Adam: options default to torch.optim.Adam's")
 {
     const AdamOptions o;  // Adam and AdamW share one options template: only weight_decay's default differs
-    CHECK(o.lr == 1e-3);
-    CHECK(o.beta1 == 0.9);
-    CHECK(o.beta2 == 0.999);
-    CHECK(o.eps == 1e-8);
-    CHECK(o.weight_decay == 0.0);
+    CHECK(std::vector<double>{o.lr, o.beta1, o.beta2, o.eps, o.weight_decay} == std::vector<double>{1e-3, 0.9, 0.999, 1e-8, 0.0});
 }
 
 TEST_CASE("Adam: the first step by hand")
