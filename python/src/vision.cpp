@@ -59,8 +59,8 @@ py::tuple render_stereo(const std::string& world, std::uint64_t seed, const std:
             if (poisson_radius) op.poisson_radius = *poisson_radius;
             w = render::make_outdoor(op, rng);
         }
-        render::render(w.scene, rig.left(q, p), left, {supersample});
-        render::render(w.scene, rig.right(q, p), right, {supersample});
+        render::draw(w.scene, rig.left(q, p), left, {supersample});
+        render::draw(w.scene, rig.right(q, p), right, {supersample});
     }
     auto rgb = [](const render::RenderTarget& t) {
         py::array_t<std::uint8_t> a({py::ssize_t(t.height), py::ssize_t(t.width), py::ssize_t(3)});
