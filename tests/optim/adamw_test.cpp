@@ -73,6 +73,12 @@ TEST_CASE_TEMPLATE("AdamW: matches torch.optim.AdamW (thesis groups, lr set befo
     optim_test::check_optimizer_case<T>("adamw", make_adamw<T>);
 }
 
+TEST_CASE("AdamW: options default to torch.optim.AdamW's")
+{
+    const AdamWOptions o;  // Adam and AdamW share one options template: only weight_decay's default differs
+    CHECK(std::vector<double>{o.lr, o.beta1, o.beta2, o.eps, o.weight_decay} == std::vector<double>{1e-3, 0.9, 0.999, 1e-8, 0.01});
+}
+
 TEST_CASE_TEMPLATE("AdamW: matches torch.optim.AdamW (PPO settings, other betas)", T, float, double)
 {
     optim_test::check_optimizer_case<T>("adamw_ppo", make_adamw<T>);
