@@ -132,3 +132,37 @@ TEST_CASE("read_file: missing files and directories are rejected")
     CHECK_THROWS_WITH_AS(parallax::io::read_file(dir.path / "ten", 5), doctest::Contains("larger than the limit"), parallax::io::Error);
     CHECK(slurp(dir.path / "ten") == "0123456789");
 }
+
+// Regression (issue 18): a write killed by SIGKILL leaves "<name>.tmp-<pid>-<n>" behind; the next
+// process that writes into that directory removes it, and only it.
+TEST_CASE("AtomicFile: stale temporaries of dead writers are swept, live ones kept")
+{
+    const fs::path dir = fs::temp_directory_path() / ("parallax_atomic_sweep_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    auto touch = [&](const std::string& name) { std::ofstream(dir / name) << "partial"; };
+    // pid_max is at most 2^22 on Linux, so these writers cannot be alive.
+    touch("ckpt.bin.tmp-2147483000-0");
+    touch("log.jsonl.tmp-2147483001-17");
+    const std::string live = "ckpt.bin.tmp-" + std::to_string(::getppid()) + "-0";  // the parent is running
+    const std::string own = "ckpt.bin.tmp-" + std::to_string(::getpid()) + "-99";   // this process: a write in progress
+    touch(live);
+    touch(own);
+    touch("notes.tmp-12x-0");    // not the AtomicFile pattern
+    touch("data.tmp-2147483002");  // no counter: not ours either
+    parallax::io::write_file_atomic(dir / "ckpt.bin", std::string_view("new"));
+    CHECK(!fs::exists(dir / "ckpt.bin.tmp-2147483000-0"));
+    CHECK(!fs::exists(dir / "log.jsonl.tmp-2147483001-17"));  // any target's, in the same directory
+    CHECK(fs::exists(dir / live));
+    CHECK(fs::exists(dir / own));
+    CHECK(fs::exists(dir / "notes.tmp-12x-0"));
+    CHECK(fs::exists(dir / "data.tmp-2147483002"));
+    CHECK(slurp(dir / "ckpt.bin") == "new");
+    // Swept once per directory per process; the explicit call sweeps again.
+    touch("ckpt.bin.tmp-2147483003-1");
+    parallax::io::write_file_atomic(dir / "ckpt.bin", std::string_view("newer"));
+    CHECK(fs::exists(dir / "ckpt.bin.tmp-2147483003-1"));
+    CHECK(parallax::io::remove_stale_temporaries(dir) == 1);
+    CHECK(!fs::exists(dir / "ckpt.bin.tmp-2147483003-1"));
+    fs::remove_all(dir);
+}

@@ -226,3 +226,23 @@ TEST_CASE("checkpoint: names and shapes of model and optimizer must match")
     SequentialLayer<Shape<4>, double, Linear<3>, Linear<2>> dnet;
     CHECK_THROWS_WITH_AS(io::load_checkpoint(p, dnet), doctest::Contains("is float32 (3, 4) in the file, float64 (3, 4) here"), io::Error);
 }
+
+// Regression (issue 18): metadata nested deeper than any writer makes is refused at load, so code
+// that walks or dump()s the metadata cannot recurse as deep as the file chooses.
+TEST_CASE("checkpoint: metadata nested past the JSON depth bound is a 'format' error")
+{
+    TempDir dir;
+    const fs::path p = dir.path / "deep.bin";
+    Saved s;
+    fill(s, p);
+    io::Json deep = io::Json::array();
+    for (int i = 0; i < 200; ++i) deep = io::Json::array({deep});  // 201 levels (the bound is 64)
+    s.extras.metadata = {{"config", deep}};
+    io::save_checkpoint(p, s.net, s.opt, s.extras);
+    std::string what;
+    CHECK(load_error(p, &what) == "format");
+    CHECK(what.find("deep.bin: JSON nested 202 levels deep") != std::string::npos);
+    s.extras.metadata = {{"config", io::Json::array({io::Json::array({1})})}};  // shallow nesting still loads
+    io::save_checkpoint(p, s.net, s.opt, s.extras);
+    CHECK(load_error(p) == "none");
+}

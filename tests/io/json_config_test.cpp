@@ -175,3 +175,37 @@ TEST_CASE("options_help: every leaf option with its current value, dotted, in de
         "  --env.render=false         (bool)\n";
     CHECK(io::options_help(c) == expected);
 }
+
+// Regressions (issue 18): every nlohmann exception becomes io::Error naming the file; numbers are
+// range-checked before conversion; nesting is bounded before the value is built.
+TEST_CASE("json_config: hostile numbers and nesting are io::Errors that name the file")
+{
+    TempDir dir;
+    std::string id;
+    const fs::path huge = dir.path / "huge.json";
+    io::write_file_atomic(huge, std::string_view(R"({"optim": {"beta2": 1e400}})"));  // past double: nlohmann's out_of_range
+    const std::string err = error_of([&] { io::load_config<TrainConfig>(huge); }, &id);
+    CHECK(id == "format");
+    CHECK(err.find(huge.string() + ": invalid JSON: number overflow") != std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"optim": {"lr": 1e300}})"); }, &id).find("optim.lr: 1e+300 is out of range for a float") !=
+          std::string::npos);
+    CHECK(id == "type");
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"steps": 1e30})"); }).find("steps: expected an integer in [0, 18446744073709551615]") !=
+          std::string::npos);
+    CHECK(error_of([] { io::config_from_string<TrainConfig>(R"({"steps": 18446744073709551616})"); }).find("steps: expected an integer in [0, ") !=
+          std::string::npos);  // 2^64: a double exactly one past the range
+    auto c = io::config_from_string<TrainConfig>(R"({"steps": 9007199254740992.0, "seed": -2147483648})");
+    CHECK(c.steps == 9007199254740992u);  // 2^53 as a double is exact
+    CHECK(c.seed == -2147483648);
+    const std::string deep = "{\"channels\": " + std::string(100, '[') + std::string(100, ']') + "}";
+    CHECK(error_of([&] { io::config_from_string<TrainConfig>(deep, "deep.json"); }, &id).find("deep.json: JSON nested 101 levels deep") != std::string::npos);
+    CHECK(id == "format");
+}
+
+TEST_CASE("json_config: check_config names the key and the rule")
+{
+    std::string id;
+    CHECK(error_of([] { io::check_config(true, "steps", "must be > 0"); }) == "no error");
+    CHECK(error_of([] { io::check_config(false, "eval_every", "must be > 0"); }, &id) == "[parallax.io.value] config: eval_every must be > 0");
+    CHECK(id == "value");
+}

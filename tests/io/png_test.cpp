@@ -210,3 +210,15 @@ TEST_CASE("png: damaged files are rejected with an id, never decoded")
     CHECK_THROWS_WITH_AS(io::write_png(dir.path / "broken.png", broken), doctest::Contains("[parallax.io.shape]"), io::Error);
     CHECK(!fs::exists(dir.path / "broken.png"));
 }
+
+// Regression (issue 18): an empty file reached memcmp with a null pointer (UB, caught by UBSan).
+TEST_CASE("png: an empty file is 'truncated' for every reader, before any byte is compared")
+{
+    TempDir dir;
+    const fs::path empty = dir.path / "empty.png";
+    put(empty, {});
+    CHECK_THROWS_WITH_AS(io::read_png(empty), doctest::Contains("empty.png: the file is empty"), io::Error);
+    CHECK_THROWS_WITH_AS(io::read_png16(empty), doctest::Contains("[parallax.io.truncated]"), io::Error);
+    Tensor<Shape<2, 2, 3>> t(1);
+    CHECK_THROWS_WITH_AS(io::read_png_into(empty, t), doctest::Contains("the file is empty"), io::Error);
+}

@@ -188,7 +188,7 @@ TEST_CASE("safetensors: damaged and inconsistent files are rejected")
     make_file(bad, R"({"a": {"dtype": "F32", "shape": [3], "data_offsets": [0, 8]}})", 8);
     CHECK(error_id(bad) == "format");  // size does not match shape
     make_file(bad, R"({"a": {"dtype": "F32", "shape": [-2], "data_offsets": [0, 8]}})", 8);
-    CHECK(error_id(bad) == "format");
+    CHECK(error_id(bad) == "type");  // io::detail::json_integer's id, as for configs
     make_file(bad, R"({"a": {"dtype": "Q7", "shape": [2], "data_offsets": [0, 8]}})", 8);
     CHECK(error_id(bad) == "format");
     make_file(bad, R"({"a": {"dtype": "F32", "shape": [2], "data_offsets": [8, 0]}})", 8);
@@ -211,4 +211,36 @@ TEST_CASE("safetensors: damaged and inconsistent files are rejected")
     } catch (const io::Error& e) {
         CHECK(std::string(e.what()).find("tensors 'a' and 'b' overlap") != std::string::npos);
     }
+}
+
+// Regressions (issue 18): a deeply nested shape overflowed the stack while the error message
+// dump()ed it; integers read from the header are range-checked, never converted blindly.
+TEST_CASE("safetensors: nesting is bounded before parsing, integers are range-checked")
+{
+    TempDir dir;
+    const fs::path bad = dir.path / "bad.safetensors";
+    std::string deep = R"({"a": {"dtype": "F32", "shape": [)" + std::string(100000, '[') + std::string(100000, ']') + R"(], "data_offsets": [0, 0]}})";
+    make_file(bad, deep, 0);
+    try {
+        (void)io::read_safetensors(bad);
+        FAIL("a header nested 100k levels deep was accepted");
+    } catch (const io::Error& e) {
+        CHECK(e.id() == "format");
+        CHECK(std::string(e.what()).find("JSON nested 100003 levels deep") != std::string::npos);
+        CHECK(std::string(e.what()).size() < 300);  // the value is never printed whole
+    }
+    // A nested shape entry within the depth bound: named, not printed.
+    make_file(bad, R"({"a": {"dtype": "F32", "shape": [[[2]]], "data_offsets": [0, 8]}})", 8);
+    try {
+        (void)io::read_safetensors(bad);
+        FAIL("a nested shape entry was accepted");
+    } catch (const io::Error& e) {
+        CHECK(std::string(e.what()).find("tensor 'a': shape entry: expected an integer, got an array of 1") != std::string::npos);
+    }
+    make_file(bad, R"({"a": {"dtype": "F32", "shape": [2], "data_offsets": [0, 1e30]}})", 8);
+    CHECK(error_id(bad) == "type");  // 1e30 does not fit in 64 bits: rejected before any conversion
+    make_file(bad, R"({"a": {"dtype": "F32", "shape": [2.0], "data_offsets": [0.0, 8]}})", 8);
+    CHECK(error_id(bad) == "none");  // integral doubles are integers, as in configs
+    make_file(bad, R"({"a": {"dtype": "F32", "shape": [2], "data_offsets": [0, 1e400]}})", 8);
+    CHECK(error_id(bad) == "format");  // out of double range: nlohmann's out_of_range becomes io::Error
 }

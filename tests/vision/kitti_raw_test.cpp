@@ -84,3 +84,30 @@ TEST_CASE("kitti: missing and malformed files are errors that name the file")
     }
     fs::remove_all(dir);
 }
+
+// Regressions (issue 18): S_rect_02 is bounded before it is converted or sized anything (1e30
+// overflowed the conversion, 99999x99999 allocated 80 GB); an empty scan reached memcpy with null
+// pointers and would have been an all-zero depth map.
+TEST_CASE("kitti: absurd S_rect_02 sizes and empty scans are refused before any allocation")
+{
+    const fs::path dir = scratch_copy("hostile");
+    const fs::path cam = dir / "2011_09_26" / "calib_cam_to_cam.txt";
+    std::string good;
+    {
+        std::ifstream in(root / "2011_09_26" / "calib_cam_to_cam.txt");
+        for (std::string line; std::getline(in, line);)
+            if (line.rfind("S_rect_02:", 0) != 0) good += line + "\n";
+    }
+    for (const char* size : {"1e30 1e30", "1e19 375", "99999 99999", "16384 16384", "1242.5 375", "0 375", "-5 375"}) {
+        INFO(size);
+        std::ofstream(cam) << good << "S_rect_02: " << size << "\n";
+        CHECK_THROWS_WITH_AS(read_kitti_calibration(dir / "2011_09_26"), doctest::Contains("calib_cam_to_cam.txt: 'S_rect_02'"), parallax::io::Error);
+    }
+    std::ofstream(cam) << good << "S_rect_02: 3.200000e+01 1.200000e+01\n";
+    CHECK(read_kitti_calibration(dir / "2011_09_26").width == 32);
+
+    const auto velo = dir / "2011_09_26" / "2011_09_26_drive_0001_sync" / "velodyne_points" / "data" / "0000000000.bin";
+    std::ofstream(velo, std::ios::trunc).close();
+    CHECK_THROWS_WITH_AS(read_velodyne(velo), doctest::Contains("0000000000.bin: the scan is empty"), parallax::io::Error);
+    fs::remove_all(dir);
+}

@@ -58,3 +58,24 @@ TEST_CASE("kitti splits: split files round-trip, bad lines name the file and lin
     fs::remove(p);
     CHECK_THROWS_WITH_AS(read_split_file(p), doctest::Contains("cannot open"), parallax::io::Error);
 }
+
+// Regressions (issue 18): a frame above 2^32-1 wrapped to a small existing frame, a fourth word was
+// ignored, and a drive path could leave the dataset root.
+TEST_CASE("kitti splits: out-of-range frames, trailing words and escaping drives name the line")
+{
+    const fs::path p = fs::temp_directory_path() / ("parallax_split_hostile_" + std::to_string(::getpid()) + ".txt");
+    const std::string ok = "2011_09_26/2011_09_26_drive_0002_sync 4294967295 l\n", where = p.filename().string() + ": line 2 is not";
+    for (const char* bad : {"2011_09_26/2011_09_26_drive_0002_sync 4294967296 l", "2011_09_26/2011_09_26_drive_0002_sync 18446744073709551685 l",
+                            "2011_09_26/2011_09_26_drive_0002_sync 69 l extra", "2011_09_26/2011_09_26_drive_0002_sync +69 l",
+                            "2011_09_26/2011_09_26_drive_0002_sync -1 l", "2011_09_26/../../../../etc 69 l", "2011_09_26/a/b 69 l",
+                            "/etc/passwd/x/y/z 69 l", "2011_09_26/.. 69 l"}) {
+        INFO(bad);
+        std::ofstream(p) << ok << bad << "\n";
+        CHECK_THROWS_WITH_AS(read_split_file(p), doctest::Contains(where.c_str()), parallax::io::Error);
+    }
+    std::ofstream(p) << ok;
+    const auto s = read_split_file(p);
+    REQUIRE(s.size() == 1);
+    CHECK(s[0].frame == 4294967295u);  // the largest frame still reads exactly
+    fs::remove(p);
+}

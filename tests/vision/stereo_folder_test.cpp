@@ -61,7 +61,7 @@ TEST_CASE("stereo folder: bad manifests and files are errors that name the file"
     std::ofstream(root / "manifest.json") << R"({"format": "parallax-stereo-v0"})";
     CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("manifest.json: format is 'parallax-stereo-v0'"), io::Error);
     std::ofstream(root / "manifest.json") << R"({"format": "parallax-stereo-v1", "width": 6)";
-    CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("manifest.json: not valid JSON"), io::Error);
+    CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("manifest.json: invalid JSON"), io::Error);
     std::ofstream(root / "manifest.json") << R"({"format": "parallax-stereo-v1", "width": 6, "height": 4, "fx": 3.0, "fy": 3.0, "cx": 3.0, "cy": 2.0,
         "splits": {"train": 2}, "pairs": [{"split": "train", "id": "000000", "baseline": 0.5}]})";
     CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("splits says 2 'train' pairs"), io::Error);
@@ -71,5 +71,34 @@ TEST_CASE("stereo folder: bad manifests and files are errors that name the file"
     CHECK_THROWS_WITH_AS(wrong_size.load(0), doctest::Contains("000000.png: 6x4 where the manifest says 7x4"), io::Error);
     fs::remove(root / "train" / "left" / "000000.png");
     CHECK_THROWS_WITH_AS(wrong_size.load(0), doctest::Contains("left/000000.png"), io::Error);
+    fs::remove_all(root);
+}
+
+// Regressions (issue 18): "width": 1e30 was undefined behaviour inside nlohmann's get<std::size_t>(),
+// 1e400 escaped as nlohmann's out_of_range, and a split could name a folder outside the root.
+TEST_CASE("stereo folder: hostile manifests are io::Errors before anything is sized or opened")
+{
+    const fs::path root = make_dataset("hostile");
+    auto manifest = [&](const std::string& width, const std::string& split) {
+        std::ofstream(root / "manifest.json") << R"({"format": "parallax-stereo-v1", "width": )" << width
+                                              << R"(, "height": 4, "fx": 3.0, "fy": 3.0, "cx": 3.0, "cy": 2.0, "splits": {)" << split
+                                              << R"(: 1}, "pairs": [{"split": )" << split << R"(, "id": "000000", "baseline": 0.5}]})";
+    };
+    for (const char* w : {"1e30", "-6", "6.5", "\"6\"", "1e19", "100000"}) {
+        INFO(w);
+        manifest(w, "\"train\"");
+        CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("manifest.json: "), io::Error);
+    }
+    manifest("1e30", "\"train\"");
+    CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("width: expected an integer in [0, "), io::Error);
+    manifest("1e400", "\"train\"");
+    CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("manifest.json: invalid JSON: number overflow"), io::Error);
+    for (const char* split : {"\"/etc\"", "\"..\"", "\"../train\"", "\"train/../../x\"", "\"\"", "\".\""}) {
+        INFO(split);
+        manifest("6", split);
+        CHECK_THROWS_WITH_AS(StereoFolder{root}, doctest::Contains("is not a folder name inside the dataset root"), io::Error);
+    }
+    manifest("6.0", "\"train\"");  // an integral double is an integer
+    CHECK(StereoFolder{root}.width() == 6);
     fs::remove_all(root);
 }

@@ -3,7 +3,10 @@
 // The bytes go to a temporary file in the target's directory ("<name>.tmp-<pid>-<n>"); commit()
 // flushes, fsyncs, renames it over the target (atomic on POSIX within one file system) and fsyncs
 // the directory. If commit() is never reached (an exception, a crash) the temporary is removed
-// and the target is untouched. Every parallax writer goes through here.
+// and the target is untouched. Every parallax writer goes through here. A kill -9 mid-write cannot
+// remove its temporary, so the first AtomicFile a process opens in a directory first sweeps that
+// directory of temporaries whose writer process is gone (remove_stale_temporaries); those of live
+// processes, and of this one, are never touched.
 //   parallax::io::AtomicFile f("run/config.json"); f.stream() << text; f.commit();
 //   parallax::io::write_file_atomic("run/blob.bin", bytes);   // the same, for a buffer in memory
 #pragma once
@@ -15,7 +18,9 @@
 #include <cstddef>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 #include <ostream>
+#include <set>
 #include <span>
 #include <streambuf>
 #include <string>
@@ -24,6 +29,7 @@
 #include <vector>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 namespace parallax::io {
@@ -83,6 +89,59 @@ inline std::atomic<unsigned long>& temp_counter()
     return n;
 }
 
+// The writer's pid if `name` is an AtomicFile temporary ("<target>.tmp-<pid>-<n>"), else 0.
+inline long temp_owner(std::string_view name) noexcept
+{
+    const auto at = name.rfind(".tmp-");
+    if (at == std::string_view::npos || at == 0) return 0;
+    const std::string_view rest = name.substr(at + 5);
+    const auto dash = rest.find('-');
+    if (dash == 0 || dash == std::string_view::npos || dash > 10 || dash + 1 == rest.size()) return 0;
+    const std::string_view pid = rest.substr(0, dash), n = rest.substr(dash + 1);
+    if (pid.find_first_not_of("0123456789") != std::string_view::npos || n.find_first_not_of("0123456789") != std::string_view::npos) return 0;
+    long v = 0;
+    for (const char c : pid) v = v * 10 + (c - '0');
+    return v <= 0x7FFFFFFF ? v : 0;  // a pid_t; a larger number cast to it could turn negative (a process group)
+}
+
+}  // namespace detail
+
+// Deletes the AtomicFile temporaries in `dir` left by processes that no longer run (killed during a
+// write) and returns how many. A temporary of a live process (kill(pid, 0) succeeds or says EPERM)
+// or of this process is a write in progress and stays. Best effort: errors leave files in place.
+inline std::size_t remove_stale_temporaries(const std::filesystem::path& dir) noexcept
+{
+    std::size_t removed = 0;
+    std::error_code ec;
+    const long self = static_cast<long>(::getpid());
+    for (std::filesystem::directory_iterator it(dir.empty() ? "." : dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        const long pid = detail::temp_owner(name);
+        if (pid <= 0 || pid == self) continue;
+        if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+        std::error_code rm;
+        if (it->is_regular_file(rm) && std::filesystem::remove(it->path(), rm)) ++removed;
+    }
+    return removed;
+}
+
+namespace detail {
+
+// Sweeps each directory once per process: a dataset folder of 20k PNGs is listed once, not per file.
+inline void sweep_stale_temporaries_once(const std::filesystem::path& dir)
+{
+    static std::mutex mutex;
+    static std::set<std::string> swept;  // process-wide by nature: "this process has looked here"
+    std::error_code ec;
+    std::string key = std::filesystem::absolute(dir.empty() ? "." : dir, ec).lexically_normal().string();
+    if (ec) key = dir.string();
+    {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (!swept.insert(key).second) return;
+    }
+    remove_stale_temporaries(dir);
+}
+
 }  // namespace detail
 
 class AtomicFile {
@@ -91,6 +150,7 @@ public:
     {
         const std::string base = target_.string();
         if (target_.filename().empty()) throw Error("open", base, "not a file name");
+        detail::sweep_stale_temporaries_once(target_.parent_path());
         // O_EXCL on a fresh name: two writers of the same target never share a temporary.
         for (int attempt = 0; attempt < 100; ++attempt) {
             temp_ = base + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(detail::temp_counter()++);

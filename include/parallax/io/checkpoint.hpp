@@ -11,6 +11,7 @@
 
 #include "parallax/io/atomic_file.hpp"
 #include "parallax/io/detail/checksum.hpp"
+#include "parallax/io/detail/json_input.hpp"
 #include "parallax/io/error.hpp"
 #include "parallax/io/read_file.hpp"
 #include "parallax/io/serialize.hpp"
@@ -267,8 +268,7 @@ CheckpointExtras load_checkpoint(const std::filesystem::path& path, Model& model
     if (meta_len > n) throw Error("format", src, "implausible metadata length " + std::to_string(meta_len));
     std::string meta(static_cast<std::size_t>(meta_len), '\0');
     if (!is.read(meta.data(), static_cast<std::streamsize>(meta_len))) throw Error("format", src, "the data ends inside the metadata");
-    extras.metadata = Json::parse(meta, nullptr, false);
-    if (extras.metadata.is_discarded()) throw Error("format", src, "the metadata is not valid JSON");
+    extras.metadata = detail::parse_json_text<Json>(meta, src);  // bounded depth: callers walk and dump() it
     const auto model_records = read_records(is, src, n);
     const auto opt_records = read_records(is, src, n);
     const auto nblobs = detail::read_pod<std::uint64_t>(is, src, "the blob count");

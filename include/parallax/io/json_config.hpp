@@ -10,6 +10,7 @@
 
 #include "parallax/config.hpp"
 #include "parallax/io/atomic_file.hpp"
+#include "parallax/io/detail/json_input.hpp"
 #include "parallax/io/error.hpp"
 #include "parallax/io/read_file.hpp"
 
@@ -68,24 +69,9 @@ inline std::string join_path(std::string_view prefix, std::string_view name)
     return prefix.empty() ? std::string(name) : std::string(prefix) + "." + std::string(name);
 }
 
-inline std::string describe(const Json& j)
-{
-    switch (j.type()) {
-        case Json::value_t::null: return "null";
-        case Json::value_t::boolean: return std::string("a boolean (") + (j.get<bool>() ? "true" : "false") + ")";
-        case Json::value_t::string: {
-            const auto& s = j.get_ref<const std::string&>();
-            return s.size() <= 40 ? "a string (\"" + s + "\")" : std::string("a string");
-        }
-        case Json::value_t::array: return "an array";
-        case Json::value_t::object: return "an object";
-        default: return "a number (" + j.dump() + ")";
-    }
-}
-
 [[noreturn]] inline void type_error(std::string_view source, std::string_view path, std::string_view expected, const Json& got)
 {
-    throw Error("type", source, std::string(path.empty() ? "(top level)" : path) + ": expected " + std::string(expected) + ", got " + describe(got));
+    throw Error("type", source, std::string(path.empty() ? "(top level)" : path) + ": expected " + std::string(expected) + ", got " + json_describe(got));
 }
 
 // Levenshtein distance, for "did you mean" on unknown keys (keys are short, so O(n*m) is nothing).
@@ -162,22 +148,9 @@ void read_value(const Json& j, M& out, std::string_view path, std::string_view s
         if (!j.is_boolean()) type_error(source, path, "a boolean", j);
         out = j.get<bool>();
     } else if constexpr (std::is_integral_v<M>) {
-        // 1e5 and 100.0 are fine for an integer; 1.5, 3e40 and -1 for an unsigned are not.
-        if (!j.is_number()) type_error(source, path, "an integer", j);
-        long double v;
-        if (j.is_number_unsigned()) v = static_cast<long double>(j.get<std::uint64_t>());
-        else if (j.is_number_integer()) v = static_cast<long double>(j.get<std::int64_t>());
-        else v = static_cast<long double>(j.get<double>());
-        if (std::floor(v) != v) type_error(source, path, "an integer", j);
-        if (v < static_cast<long double>(std::numeric_limits<M>::min()) || v > static_cast<long double>(std::numeric_limits<M>::max()))
-            type_error(source, path, "an integer in [" + std::to_string(std::numeric_limits<M>::min()) + ", " +
-                                         std::to_string(std::numeric_limits<M>::max()) + "]", j);
-        if (j.is_number_unsigned()) out = static_cast<M>(j.get<std::uint64_t>());
-        else if (j.is_number_integer()) out = static_cast<M>(j.get<std::int64_t>());
-        else out = static_cast<M>(v);
+        out = json_integer<M>(j, source, path);
     } else if constexpr (std::is_floating_point_v<M>) {
-        if (!j.is_number()) type_error(source, path, "a number", j);
-        out = j.get<M>();
+        out = json_number<M>(j, source, path);
     } else if constexpr (std::is_same_v<M, std::string>) {
         if (!j.is_string()) type_error(source, path, "a string", j);
         out = j.get<std::string>();
@@ -237,13 +210,7 @@ Json write_value(const M& m)
 
 inline Json parse_json(std::string_view text, std::string_view source)
 {
-    try {
-        return Json::parse(text.begin(), text.end(), nullptr, true, /*ignore_comments=*/true);
-    } catch (const Json::parse_error& e) {
-        std::string what = e.what();
-        if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);  // drop nlohmann's id
-        throw Error("format", source, "invalid JSON: " + what);
-    }
+    return parse_json_text<Json>(text, source, /*ignore_comments=*/true);
 }
 
 // What an override's key leads to: does it exist, and is it a bool (so "--flag" alone means true)?
@@ -339,8 +306,11 @@ void apply_override(Cfg& cfg, std::string_view key, std::string_view value, std:
         if constexpr (std::is_same_v<M, std::string> || std::is_same_v<M, std::filesystem::path>) {
             j = std::string(value);
         } else {
-            j = Json::parse(value.begin(), value.end(), nullptr, false);
-            if (j.is_discarded()) j = std::string(value);  // so the error says "got a string (...)"
+            try {
+                j = detail::parse_json(value, source);
+            } catch (const Error&) {
+                j = std::string(value);  // so the error says "got a string (...)"
+            }
         }
         detail::read_value(j, member, path, source);
     });
@@ -393,6 +363,14 @@ std::string options_help(const Cfg& cfg)
     std::string text;
     for (const auto& [o, t] : opts) text += "  " + o + std::string(o.size() < width ? width - o.size() : 0, ' ') + "  (" + t + ")\n";
     return text;
+}
+
+// A rule of a config's validate() step ("steps" must be > 0): io::Error("value", source, "<key>: <rule>").
+// Programs validate right after parsing, before they write anything, so a bad value never leaves a
+// half-made output folder (or a SIGFPE from an interval of 0) behind.
+inline void check_config(bool ok, std::string_view key, std::string_view rule, std::string_view source = "config")
+{
+    if (!ok) throw Error("value", source, std::string(key) + " " + std::string(rule));
 }
 
 struct CommandLine {

@@ -115,6 +115,7 @@ struct PngHeader {
 inline PngHeader check_png(std::span<const unsigned char> b, std::string_view name)
 {
     static constexpr unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+    if (b.empty()) throw Error("truncated", name, "the file is empty");  // and b.data() may be null: no memcmp on it
     if (b.size() < 8 || std::memcmp(b.data(), signature, 8) != 0) {
         if (b.size() < 8 && std::memcmp(b.data(), signature, b.size()) == 0) throw Error("truncated", name, "the file ends inside the PNG signature");
         throw Error("format", name, "not a PNG file (bad signature)");

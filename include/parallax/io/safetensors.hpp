@@ -10,6 +10,7 @@
 #pragma once
 
 #include "parallax/io/atomic_file.hpp"
+#include "parallax/io/detail/json_input.hpp"
 #include "parallax/io/error.hpp"
 #include "parallax/io/read_file.hpp"
 #include "parallax/io/serialize.hpp"
@@ -100,17 +101,6 @@ struct SafeTensors {
     std::map<std::string, SafeTensor, std::less<>> tensors;
 };
 
-namespace detail {
-
-inline std::uint64_t json_uint(const nlohmann::json& j, std::string_view src, const std::string& what)
-{
-    if (!j.is_number_unsigned() && !(j.is_number_integer() && j.get<std::int64_t>() >= 0))
-        throw Error("format", src, what + " must be a non-negative integer, got " + j.dump());
-    return j.get<std::uint64_t>();
-}
-
-}  // namespace detail
-
 inline SafeTensors parse_safetensors(std::span<const char> file, std::string_view src)
 {
     const std::uint64_t n = file.size();
@@ -121,8 +111,8 @@ inline SafeTensors parse_safetensors(std::span<const char> file, std::string_vie
     if (header_len > n - 8) throw Error("truncated", src, "the header claims " + std::to_string(header_len) + " bytes, the file has " + std::to_string(n - 8) + " after the length");
     const std::string_view text(file.data() + 8, static_cast<std::size_t>(header_len));
     if (text.empty() || text.front() != '{') throw Error("format", src, "the header is not a JSON object");
-    const nlohmann::json header = nlohmann::json::parse(text.begin(), text.end(), nullptr, false);
-    if (header.is_discarded() || !header.is_object()) throw Error("format", src, "the header is not valid JSON");
+    const nlohmann::json header = detail::parse_json_text<nlohmann::json>(text, src);  // bounded depth, errors name the file
+    if (!header.is_object()) throw Error("format", src, "the header is not a JSON object");
     const std::uint64_t data_size = n - 8 - header_len;
     const char* data = file.data() + 8 + header_len;
 
@@ -150,14 +140,14 @@ inline SafeTensors parse_safetensors(std::span<const char> file, std::string_vie
         if (!e["shape"].is_array() || e["shape"].size() > 16) throw Error("format", src, "tensor '" + name + "': shape must be an array of at most 16 sizes");
         std::uint64_t numel = 1;
         for (const auto& d : e["shape"]) {
-            t.shape.push_back(detail::json_uint(d, src, "tensor '" + name + "': each shape entry"));
+            t.shape.push_back(detail::json_integer<std::uint64_t>(d, src, "tensor '" + name + "': shape entry"));
             if (t.shape.back() != 0 && numel > n / t.shape.back()) throw Error("format", src, "tensor '" + name + "' has an implausible shape");
             numel *= t.shape.back();
         }
         const auto& off = e["data_offsets"];
         if (!off.is_array() || off.size() != 2) throw Error("format", src, "tensor '" + name + "': data_offsets must be [begin, end]");
-        const std::uint64_t begin = detail::json_uint(off[0], src, "tensor '" + name + "': data_offsets"),
-                            end = detail::json_uint(off[1], src, "tensor '" + name + "': data_offsets");
+        const std::uint64_t begin = detail::json_integer<std::uint64_t>(off[0], src, "tensor '" + name + "': data_offsets[0]"),
+                            end = detail::json_integer<std::uint64_t>(off[1], src, "tensor '" + name + "': data_offsets[1]");
         if (begin > end) throw Error("format", src, "tensor '" + name + "' has data_offsets with begin > end");
         if (end - begin != numel * esize)
             throw Error("format", src, "tensor '" + name + "' has " + std::to_string(end - begin) + " bytes of data, its shape and dtype need " + std::to_string(numel * esize));

@@ -21,20 +21,27 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 namespace parallax::vision {
+
+// Bounds on what a calibration or scan file may make the readers allocate. KITTI's rectified images
+// are 1242 x 375 and a scan is about 120k points (2 MB).
+inline constexpr std::size_t kitti_max_image_side = 16384;
+inline constexpr std::uint64_t velodyne_max_bytes = std::uint64_t{1} << 28;  // 16M points
 
 // A KITTI calibration text file: "key: v0 v1 ..." per line. Keys whose values are not all numbers
 // (calib_time) are skipped, as Monodepth2's read_calib_file keeps them as strings.
 inline std::map<std::string, std::vector<double>> read_calib_file(const std::filesystem::path& path)
 {
-    std::ifstream in(path);
-    if (!in) throw io::Error("missing", path.string(), "cannot open the calibration file");
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw io::Error("missing", path.string(), "cannot open the calibration file");
+    const auto bytes = io::read_file(path, std::uint64_t{1} << 20);  // KITTI's are 5 KB
+    std::istringstream in(std::string(bytes.data(), bytes.size()));
     std::map<std::string, std::vector<double>> out;
     std::string line;
     std::size_t n = 0;
@@ -88,9 +95,16 @@ inline KittiCalibration read_kitti_calibration(const std::filesystem::path& date
     const auto rr = get(cam, "R_rect_00", 9, cam_file);
     std::copy(rr.begin(), rr.end(), c.r_rect_00.begin());
     const auto s = get(cam, "S_rect_02", 2, cam_file);
-    if (!(s[0] >= 1 && s[1] >= 1)) throw io::Error("format", cam_file.string(), "'S_rect_02' must be a positive width and height");
+    // Checked before the conversion to integers (1e30 would overflow it) and before anything is sized
+    // by it (velodyne_depth_map allocates width * height): KITTI's is 1242 x 375.
+    for (const double side : s)
+        if (!(side >= 1 && side <= double(kitti_max_image_side)) || std::floor(side) != side)
+            throw io::Error("format", cam_file.string(), "'S_rect_02' must be a whole width and height in 1.." + std::to_string(kitti_max_image_side));
     c.width = std::size_t(s[0]);
     c.height = std::size_t(s[1]);
+    if (std::uint64_t{c.width} * c.height > io::png_max_pixels)
+        throw io::Error("format", cam_file.string(), "'S_rect_02' of " + std::to_string(c.width) + "x" + std::to_string(c.height) +
+                                                         " is more than the " + std::to_string(io::png_max_pixels) + " pixels a PNG may hold");
     const auto r = get(velo, "R", 9, velo_file), t = get(velo, "T", 3, velo_file);
     std::copy(r.begin(), r.end(), c.velo_r.begin());
     std::copy(t.begin(), t.end(), c.velo_t.begin());
@@ -100,11 +114,13 @@ inline KittiCalibration read_kitti_calibration(const std::filesystem::path& date
 // A Velodyne scan: N points of (x forward, y left, z up, reflectance) float32.
 inline std::vector<float> read_velodyne(const std::filesystem::path& path)
 {
-    const auto bytes = io::read_file(path);
+    const auto bytes = io::read_file(path, velodyne_max_bytes);
+    // No points is no ground truth: an all-zero depth map would silently drop the frame from every metric.
+    if (bytes.empty()) throw io::Error("truncated", path.string(), "the scan is empty");
     if (bytes.size() % 16 != 0)
         throw io::Error("format", path.string(), "size " + std::to_string(bytes.size()) + " is not a multiple of 16 bytes (4 float32 per point)");
     std::vector<float> pts(bytes.size() / 4);
-    std::memcpy(pts.data(), bytes.data(), bytes.size());
+    std::memcpy(pts.data(), bytes.data(), bytes.size());  // not empty: neither pointer is null
     return pts;
 }
 

@@ -9,16 +9,17 @@
 #pragma once
 
 #include "parallax/io/error.hpp"
+#include "parallax/io/read_file.hpp"
 
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <initializer_list>
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <vector>
 
 namespace parallax::vision {
@@ -42,6 +43,28 @@ struct SplitRun {
     std::initializer_list<std::uint32_t> frames;
 };
 inline std::string sync_path(std::string_view seq) { return std::string(seq.substr(0, 10)) + "/" + std::string(seq) + "_sync"; }
+
+// A frame index as written in split files and file names: decimal digits only, at most 2^32-1 (a
+// larger number must not wrap to a small, existing frame). False if the text is not one.
+inline bool parse_frame_index(std::string_view text, std::uint32_t& out) noexcept
+{
+    if (text.empty() || text.size() > 10 || text.find_first_not_of("0123456789") != std::string_view::npos) return false;
+    std::uint64_t v = 0;
+    for (const char c : text) v = v * 10 + std::uint64_t(c - '0');
+    if (v > 0xFFFFFFFFu) return false;
+    out = std::uint32_t(v);
+    return true;
+}
+
+// "<date>/<drive>": exactly two plain path components under the dataset root, the first the
+// 10-character date. Anything else (absolute, "..", more levels) could name a file outside the root.
+inline bool is_drive_path(std::string_view d) noexcept
+{
+    if (d.size() < 12 || d[10] != '/') return false;
+    const std::string_view date = d.substr(0, 10), drive = d.substr(11);
+    auto plain = [](std::string_view c) { return !c.empty() && c != "." && c != ".." && c.find_first_of("/\\") == std::string_view::npos; };
+    return plain(date) && plain(drive);
+}
 }  // namespace detail
 
 // Monodepth2's splits/eigen/test_files.txt, in its order (every line's side is 'l').
@@ -123,8 +146,9 @@ inline std::vector<KittiFrame> ldi_split_frames(const std::filesystem::path& roo
             const auto ext = e.path().extension().string();
             if (ext != ".png" && ext != ".jpg") continue;
             const auto stem = e.path().stem().string();
-            if (stem.size() != 10 || stem.find_first_not_of("0123456789") != std::string::npos) continue;
-            frames.push_back(std::uint32_t(std::stoul(stem)));
+            std::uint32_t frame = 0;
+            if (stem.size() != 10 || !detail::parse_frame_index(stem, frame)) continue;
+            frames.push_back(frame);
         }
         std::sort(frames.begin(), frames.end());
         for (auto f : frames) {
@@ -135,11 +159,14 @@ inline std::vector<KittiFrame> ldi_split_frames(const std::filesystem::path& roo
     return out;
 }
 
-// A Monodepth2-format split file: one "<date>/<drive>_sync <frame> <l|r>" per line.
+// A Monodepth2-format split file: one "<date>/<drive>_sync <frame> <l|r>" per line, exactly three
+// words (a fourth is an error, not ignored), the frame a decimal index below 2^32.
 inline std::vector<KittiFrame> read_split_file(const std::filesystem::path& path)
 {
-    std::ifstream in(path);
-    if (!in) throw io::Error("open", path.string(), "cannot open the split file");
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw io::Error("open", path.string(), "cannot open the split file");
+    const auto bytes = io::read_file(path, std::uint64_t{1} << 28);  // Eigen's test split is 30 KB
+    std::istringstream in(std::string(bytes.data(), bytes.size()));
     std::vector<KittiFrame> out;
     std::string line;
     std::size_t n = 0;
@@ -148,11 +175,11 @@ inline std::vector<KittiFrame> read_split_file(const std::filesystem::path& path
         if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
         std::istringstream ss(line);
         KittiFrame f;
-        long long frame = -1;
-        std::string side;
-        if (!(ss >> f.drive >> frame >> side) || frame < 0 || (side != "l" && side != "r") || f.drive.size() < 12 || f.drive[10] != '/')
-            throw io::Error("format", path.string(), "line " + std::to_string(n) + " is not '<date>/<drive>_sync <frame> <l|r>': '" + line + "'");
-        f.frame = std::uint32_t(frame);
+        std::string frame, side, extra;
+        const bool three = static_cast<bool>(ss >> f.drive >> frame >> side) && !(ss >> extra);
+        if (!three || !detail::parse_frame_index(frame, f.frame) || (side != "l" && side != "r") || !detail::is_drive_path(f.drive))
+            throw io::Error("format", path.string(), "line " + std::to_string(n) + " is not '<date>/<drive>_sync <frame> <l|r>' with a frame below 2^32: '" +
+                                                         line.substr(0, 200) + "'");
         f.side = side[0];
         out.push_back(std::move(f));
     }
