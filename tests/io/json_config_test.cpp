@@ -209,3 +209,19 @@ TEST_CASE("json_config: check_config names the key and the rule")
     CHECK(error_of([] { io::check_config(false, "eval_every", "must be > 0"); }, &id) == "[parallax.io.value] config: eval_every must be > 0");
     CHECK(id == "value");
 }
+
+// Regression (fuzz, tests/fuzz/regressions/json_config): a string override is taken verbatim, and
+// invalid UTF-8 there made to_json(cfg).dump() (save_config) throw nlohmann's type_error.
+TEST_CASE("json_config: string overrides must be valid UTF-8")
+{
+    auto c = io::config_from_string<TrainConfig>(defaults);
+    std::string id;
+    for (const char* bad : {"\xff", "ab\xc3", "\xc0\xaf", "\xed\xa0\x80", "\xf4\x90\x80\x80"}) {  // stray, cut, overlong, surrogate, > U+10FFFF
+        INFO(bad);
+        CHECK(error_of([&] { io::apply_override(c, "name", bad); }, &id) == "[parallax.io.type] command line: name: the value is not valid UTF-8");
+        CHECK(id == "type");
+    }
+    io::apply_override(c, "out", "runs/\xc3\xa9t\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9a\x81");  // é, €, a 4-byte emoji
+    CHECK(c.out == fs::path("runs/\xc3\xa9t\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9a\x81"));
+    CHECK(io::to_json(c).dump().find("runs/") != std::string::npos);
+}

@@ -304,6 +304,8 @@ void apply_override(Cfg& cfg, std::string_view key, std::string_view value, std:
         using M = std::remove_cvref_t<decltype(member)>;
         Json j;
         if constexpr (std::is_same_v<M, std::string> || std::is_same_v<M, std::filesystem::path>) {
+            // Taken verbatim, so checked as the parser would have: a config must be writable as JSON.
+            if (!detail::is_utf8(value)) throw Error("type", source, path + ": the value is not valid UTF-8");
             j = std::string(value);
         } else {
             try {

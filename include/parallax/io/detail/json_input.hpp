@@ -49,6 +49,33 @@ inline std::size_t json_nesting_depth(std::string_view text) noexcept
     return deepest;
 }
 
+// Whether text is well-formed UTF-8 (no overlong forms, surrogates or code points past U+10FFFF), the
+// rule nlohmann's parser enforces on input and its dump() on output. A string that did not come
+// through the parser (a command-line override) must pass it, or writing the config back would throw.
+inline bool is_utf8(std::string_view text) noexcept
+{
+    for (std::size_t i = 0; i < text.size();) {
+        const auto c = static_cast<unsigned char>(text[i]);
+        std::size_t n;
+        std::uint32_t cp;
+        if (c < 0x80) n = 0, cp = c;
+        else if ((c & 0xE0) == 0xC0) n = 1, cp = c & 0x1Fu;
+        else if ((c & 0xF0) == 0xE0) n = 2, cp = c & 0x0Fu;
+        else if ((c & 0xF8) == 0xF0) n = 3, cp = c & 0x07u;
+        else return false;
+        if (n > 0 && text.size() - i <= n) return false;  // the sequence runs past the end
+        for (std::size_t k = 1; k <= n; ++k) {
+            const auto d = static_cast<unsigned char>(text[i + k]);
+            if ((d & 0xC0) != 0x80) return false;
+            cp = (cp << 6) | (d & 0x3Fu);
+        }
+        static constexpr std::uint32_t min_of[4] = {0, 0x80, 0x800, 0x10000};
+        if (cp < min_of[n] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+        i += n + 1;
+    }
+    return true;
+}
+
 // nlohmann's message without its "[json.exception.parse_error.101] " id: ours goes in front.
 inline std::string json_reason(const nlohmann::json::exception& e)
 {
