@@ -9,7 +9,7 @@ set -euo pipefail
 
 # fonts-dejavu-core: the text of the PNG figures (io/plot.hpp; without it they are drawn without text).
 packages=(libeigen3-dev libxsimd-dev doctest-dev libstb-dev nlohmann-json3-dev fonts-dejavu-core
-          cmake meson ninja-build g++ clang pkg-config python3
+          cmake meson ninja-build g++ clang libclang-rt-14-dev pkg-config python3  # libclang-rt: ASan, UBSan, libFuzzer
           python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest)  # the Python module and its tests
 bench_packages=(libopenblas-dev libopencv-dev python3-torch python3-skimage)
 

@@ -16,10 +16,13 @@
 #               header (once is enough: both compilers read the same libstdc++, and a header's own
 #               warnings fire in the tests that instantiate it; -DPARALLAX_HEADER_CHECKS=ON, the
 #               CMake default, registers them with ctest too)
+#   sanitize    Clang ASan + UBSan: the unit tests of the io/ and vision/ loaders, and every fuzz
+#               harness (tests/fuzz/) for a few seconds on its seed corpus and past crash inputs
 #   one-tu      tests/one_tu_test.cpp compiled alone with Clang -ftime-trace, against a budget
 #   consumers   find_package after install, add_subdirectory, Meson subproject, pkg-config
 #
 # Environment: PARALLAX_BUILD_ROOT (default build-test), PARALLAX_JOBS (default nproc),
+# PARALLAX_FUZZ_SMOKE_S (default 3: seconds per fuzz harness in the sanitize stage),
 # PARALLAX_ONE_TU_BUDGET_S (default 120), PARALLAX_SKIP_DEPS=1 (do not run install_deps.sh),
 # PARALLAX_WERROR (default 1: warnings are errors), PARALLAX_PYTHON (default /usr/bin/python3, where
 # Debian's numpy and pytest live, else python3 on PATH).
@@ -41,7 +44,7 @@ if [[ "${PARALLAX_WERROR:-1}" == 1 ]]; then werror_cmake=ON; werror_meson=true; 
 for arg in "$@"; do
     case "$arg" in
         --clean) rm -rf "$root" ;;
-        -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
         *) echo "test.sh: unknown argument '$arg' (try --help)" >&2; exit 2 ;;
     esac
 done
@@ -161,6 +164,49 @@ else
     f=$((f + 1)); note="meson setup failed"
 fi
 record meson-clang "$p" "$f" $((SECONDS - t0)) "$note"
+
+# ---------------------------------------------------------------------------------------------
+# The loaders read untrusted files: their unit tests run under ASan + UBSan (built once, here), and
+# each fuzz harness runs briefly on its seeds and on every input that once crashed (issue 18).
+section "sanitizers ($clangxx -fsanitize=address,undefined)"
+t0=$SECONDS; p=0; f=0; note=""
+san_dir="$root/sanitize"
+mkdir -p "$san_dir"
+san_flags=(-std=c++20 -O1 -g0 -Wall -Wextra -Iinclude -isystem /usr/include/eigen3 -isystem /usr/include/stb -DEIGEN_DONT_PARALLELIZE
+           -DDOCTEST_CONFIG_SUPER_FAST_ASSERTS -DPARALLAX_TEST_DATA_DIR="\"$repo/tests/data\"" -fsanitize=address,undefined
+           -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+san_tests=(tests/io/*_test.cpp tests/vision/kitti_raw_test.cpp tests/vision/kitti_splits_test.cpp tests/vision/stereo_folder_test.cpp
+           tests/vision/stereo_loader_test.cpp)
+export clangxx san_dir
+export san_flags_joined="${san_flags[*]}"
+san_build() {  # one test program: tests/io/png_test.cpp -> $san_dir/io_png_test
+    local src="$1" name; name="$(sed -e 's|^tests/||' -e 's|\.cpp$||' -e 's|/|_|g' <<<"$src")"
+    # shellcheck disable=SC2086
+    "$clangxx" $san_flags_joined "$src" "$san_dir/main.o" -o "$san_dir/$name" > "$san_dir/$name.build.log" 2>&1 || { cat "$san_dir/$name.build.log"; return 1; }
+}
+export -f san_build
+# The fuzz program (one TU, about a minute of Clang) builds and runs beside the unit tests' builds.
+smoke="${PARALLAX_FUZZ_SMOKE_S:-3}"
+PARALLAX_FUZZ_BUILD="$san_dir/fuzz" PARALLAX_FUZZ_WORK="$san_dir/fuzz/work" bash scripts/fuzz.sh "$smoke" >"$logs/fuzz_smoke.log" 2>&1 &
+fuzz_pid=$!
+if logged sanitize_main "$clangxx" "${san_flags[@]}" -c tests/main.cpp -o "$san_dir/main.o" &&
+        printf '%s\n' "${san_tests[@]}" | xargs -P "$jobs" -I{} bash -c 'san_build {}' 2>&1 | tee "$logs/sanitize_build.log"; then :; fi
+for src in "${san_tests[@]}"; do
+    name="$(sed -e 's|^tests/||' -e 's|\.cpp$||' -e 's|/|_|g' <<<"$src")"
+    if [[ -x "$san_dir/$name" ]] && (cd "$san_dir" && ASAN_OPTIONS=detect_leaks=1 "./$name" >"$san_dir/$name.log" 2>&1); then
+        p=$((p + 1))
+    else
+        f=$((f + 1)); note="$note $name"; tail -n 30 "$san_dir/$name.log" 2>/dev/null
+    fi
+done
+wait "$fuzz_pid"
+cat "$logs/fuzz_smoke.log"
+pf="$(grep -cE ' (no findings|inputs, no findings)$' "$logs/fuzz_smoke.log")"
+ff="$(grep -cE 'FINDING|FAILED' "$logs/fuzz_smoke.log")"
+[[ $((pf + ff)) -eq 0 ]] && ff=1  # the build failed: nothing ran
+p=$((p + pf)); f=$((f + ff))
+[[ $ff -gt 0 ]] && note="$note fuzz: see $logs/fuzz_smoke.log"
+record sanitize "$p" "$f" $((SECONDS - t0)) "$note"
 
 # ---------------------------------------------------------------------------------------------
 section "one-TU compile time (budget ${budget} s)"
