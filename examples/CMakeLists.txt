@@ -7,8 +7,10 @@ foreach(src ${PARALLAX_EXAMPLE_SOURCES})
     target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
 endforeach()
 
-# The navigation study program's resume and shard split, end to end (seconds).
+# The navigation study program's resume and shard split, end to end (seconds), and the programs
+# refusing bad configurations before they write anything (tests/examples/bad_config_test.sh).
 if(PARALLAX_BUILD_TESTS)
     add_test(NAME reproduce_navigation_resume
              COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_reproduce_navigation.sh ${CMAKE_BINARY_DIR})
+    add_test(NAME examples_bad_config COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/bad_config_test.sh ${CMAKE_CURRENT_BINARY_DIR})
 endif()

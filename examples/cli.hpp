@@ -3,7 +3,8 @@
 // `--help` prints what the program does, every config key with its default (io::options_help, from
 // the config's fields()), an example command line, and exits 0. `--quiet` silences progress output
 // (examples/progress.hpp). Everything else goes to io::apply_command_line: `--config FILE`,
-// `--key=value`; an unknown key exits 2 with its did-you-mean message, as does a stray argument.
+// `--key=value`; an unknown key exits 2 with its did-you-mean message, as does a stray argument, and
+// so does a value the config's validate() refuses (when it has one).
 //   auto cfg = io::config_from_string<Config>(embedded_config);
 //   const auto args = cli::parse(cfg, argc, argv, {"render_scene", "Renders ...", "render_scene --seed=3"});
 #pragma once
@@ -41,6 +42,9 @@ Args parse(Cfg& cfg, int argc, char** argv, const About& about, bool allow_posit
     parallax::io::CommandLine cl;
     try {
         cl = parallax::io::apply_command_line(cfg, static_cast<int>(rest.size()), rest.data());
+        // A config with a validate() step is checked here, before the program writes anything (issue 18).
+        if constexpr (requires { cfg.validate(); })
+            if (!cl.help) cfg.validate();
     } catch (const std::exception& e) {
         std::fprintf(stderr, "%.*s: %s\n(%.*s --help lists the options)\n", int(about.program.size()), about.program.data(), e.what(),
                      int(about.program.size()), about.program.data());

@@ -50,6 +50,14 @@ struct FlyConfig {
         v("frame_every", frame_every);
         v("max_frames", max_frames);
     }
+    // Checked right after parsing, before anything is written (frame_every = 0 was a division by zero).
+    void validate() const
+    {
+        io::check_config(!out.empty(), "out", "must name a folder");
+        io::check_config(std::isfinite(cruise_speed) && cruise_speed > 0, "cruise_speed", "must be a positive speed");
+        io::check_config(std::isfinite(margin) && margin >= 0, "margin", "must be >= 0");
+        io::check_config(frame_every > 0 && max_frames > 0, "frame_every", "and max_frames must be > 0");
+    }
 };
 
 namespace {

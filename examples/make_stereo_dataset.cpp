@@ -54,6 +54,18 @@ struct DatasetConfig {
         v("pairs_per_scene", pairs_per_scene), v("supersample", supersample), v("threads", threads), v("out", out);
         v("scene", scene);
     }
+    // Checked right after parsing, before any folder or file is made (pairs_per_scene = 0 divides by zero).
+    void validate() const
+    {
+        io::check_config(scene == "outdoor" || scene == "indoor", "scene", "must be outdoor or indoor");
+        io::check_config(train + test > 0, "train", "and test must not both be 0");
+        io::check_config(size > 0 && size <= 4096, "size", "must be in 1..4096 pixels");
+        io::check_config(std::isfinite(hfov) && hfov > 0 && hfov < 180, "hfov", "must be in (0, 180) degrees");
+        io::check_config(pairs_per_scene > 0, "pairs_per_scene", "must be > 0");
+        io::check_config(!baselines.empty(), "baselines", "must list at least one baseline");
+        for (const double b : baselines) io::check_config(std::isfinite(b) && b > 0, "baselines", "must be positive numbers of metres");
+        io::check_config(!out.empty(), "out", "must name a folder");
+    }
 };
 
 struct Pose {
@@ -157,7 +169,12 @@ int main(int argc, char** argv)
         const std::string text = m.dump(1) + "\n";
         if (fs::exists(root / "manifest.json")) {  // same settings (counts may grow or shrink), or refuse
             const auto bytes = io::read_file(root / "manifest.json");
-            io::Json old = io::Json::parse(bytes.begin(), bytes.end(), nullptr, false), now = m;
+            io::Json old, now = m;
+            try {
+                old = io::detail::parse_json_text<io::Json>(std::string_view(bytes.data(), bytes.size()), (root / "manifest.json").string());
+            } catch (const io::Error&) {  // unreadable (or nested past the bound): not this dataset
+                old = nullptr;
+            }
             for (auto* j : {&old, &now})
                 if (j->is_object()) j->erase("pairs"), j->erase("splits");
             if (old != now) {

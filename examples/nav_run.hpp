@@ -78,6 +78,23 @@ struct RunConfig {
         v("agent", agent);
         v("env", env);
     }
+    // Every value the run divides by, loops over or names a folder with, checked before anything is
+    // written (issue 18: eval_every = 0 was a SIGFPE, seeds = [] a SIGSEGV, after config.json was written).
+    void validate() const
+    {
+        using io::check_config;
+        check_config(steps > 0, "steps", "must be > 0");
+        check_config(!seeds.empty(), "seeds", "must name at least one seed");
+        for (std::size_t i = 0; i < seeds.size(); ++i)
+            for (std::size_t k = 0; k < i; ++k) check_config(seeds[i] != seeds[k], "seeds", "must not repeat a seed (each has its own folder)");
+        check_config(eval_every > 0, "eval_every", "must be > 0");
+        check_config(eval_episodes > 0 && final_episodes > 0, "eval_episodes", "and final_episodes must be > 0");
+        check_config(std::isfinite(baseline) && baseline > 0, "baseline", "must be a positive number of metres");
+        check_config(!out.empty(), "out", "must name a folder");
+        check_config(agent.n_envs > 0, "agent.n_envs", "must be > 0");
+        check_config(agent.ppo.n_steps > 0 && agent.ppo.batch_size > 0 && agent.ppo.n_epochs > 0, "agent.ppo",
+                     "n_steps, batch_size and n_epochs must be > 0");
+    }
     std::string label() const
     {
         return extractor + " / " + architecture + " / " + preset + " / " + terrain + " " + std::to_string(resolution) + "px / " +
@@ -396,11 +413,29 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
     return res;
 }
 
+// Loads every checkpoint a resumed run would load, into a fresh agent, so a config that does not fit
+// an existing --out fails before config.json (or anything else) is rewritten.
+template <class Env, class Extractor>
+void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, ThreadPool& pool)
+{
+    using Agent = rl::NavPpo<Env, Extractor>;
+    if (!cfg.resume) return;
+    for (std::uint64_t seed : cfg.seeds) {
+        const auto dir = std::filesystem::path(cfg.out) / ("seed_" + std::to_string(seed));
+        const auto ckpt = dir / "checkpoint.bin";
+        if (std::filesystem::exists(dir / "result.json") || !std::filesystem::exists(ckpt)) continue;  // as run_seed decides
+        auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);
+        StateView<Agent> sv{*agent};
+        (void)io::load_checkpoint(ckpt, *agent, sv);
+    }
+}
+
 // All seeds, then the report: report.json, report.md (the table row), progress.png, top_view.png.
 template <class Env, class Extractor, class Printer>
 Json run(const RunConfig& cfg, Printer&& print)
 {
     namespace fs = std::filesystem;
+    cfg.validate();
     typename Env::Params p = cfg.env;
     if constexpr (Env::terrain == sim::Terrain::outdoor) {
         if (cfg.env.poisson_radius_min == sim::NavEnvParams{}.poisson_radius_min) {  // defaults: switch to the outdoor radii
@@ -413,6 +448,7 @@ Json run(const RunConfig& cfg, Printer&& print)
     if (cfg.symmetric) p.left_camera[1] = cfg.baseline / 2;  // left at +B/2, right B to its right (-B/2)
     p.render_right = Extractor::trained_by_rl ? false : cfg.extractor == "view_synthesis";
     ThreadPool pool(rollout_threads(cfg, rl::NavPpo<Env, Extractor>::auxiliary));
+    check_resume<Env, Extractor>(cfg, p, pool);
     fs::create_directories(cfg.out);
     io::save_config(cfg, fs::path(cfg.out) / "config.json");
     print("train_navigation: " + cfg.label() + ", " + std::to_string(Extractor::feature_size) + " image features + " +

@@ -53,15 +53,16 @@ int main(int argc, char** argv)
 try {
     auto cfg = io::config_from_string<nav_run::RunConfig>(embedded_config);
     io::apply_command_line(cfg, argc, argv);
+    cfg.validate();
     PARALLAX_ASSERT(cfg.extractor == "view_synthesis" && cfg.architecture == "cnn_ed" && cfg.preset == "cpu" && cfg.terrain == "indoor"
                         && cfg.resolution == 64,
                     "pipeline: runs the CNN (Encoder-Decoder) view-synthesis setup, CPU preset, 64x64 indoor; other setups: train_navigation");
     std::printf("parallax pipeline (small embedded scale of the thesis's navigation experiment)\n");
-    write_stereo(cfg);
     const auto report = nav_run::run<Env, Extractor>(cfg, [](const std::string& s) {
         std::fputs(s.c_str(), stdout);
         std::fflush(stdout);
     });
+    write_stereo(cfg);  // after the run, which validates and checks the resume before writing anything
     std::printf("pipeline: done (%s); stereo.png shows the rendered left | right | depth the auxiliary task learns from\n",
                 report["markdown_row"].get<std::string>().c_str());
     return 0;

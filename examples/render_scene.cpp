@@ -36,6 +36,14 @@ struct SceneConfig {
         v("scene", scene), v("seed", seed), v("evaluation", evaluation), v("size", size), v("baseline", baseline);
         v("y", y), v("z", z), v("yaw_degrees", yaw_degrees), v("out", out);
     }
+    // Checked right after parsing, before anything is written.
+    void validate() const
+    {
+        io::check_config(scene == "indoor" || scene == "outdoor", "scene", "must be indoor or outdoor");
+        io::check_config(size > 0 && size <= 4096, "size", "must be in 1..4096 pixels");
+        io::check_config(std::isfinite(baseline) && baseline > 0, "baseline", "must be a positive number of metres");
+        io::check_config(!out.empty(), "out", "must name a folder");
+    }
 };
 
 // A perceptual-ish ramp from warm (near) to cool (far) on log depth, 0.5 m .. 60 m.

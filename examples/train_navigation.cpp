@@ -110,6 +110,7 @@ int main(int argc, char** argv)
 try {
     auto cfg = io::config_from_string<nav_run::RunConfig>(embedded_config);
     io::apply_command_line(cfg, argc, argv);
+    cfg.validate();
     if (!dispatch(cfg)) {
         std::fprintf(stderr, "train_navigation: the setup '%s' is not compiled into this build; rebuild with -DPARALLAX_NAV_ALL=1 "
                              "(see the header comment for the default set)\n", cfg.label().c_str());

@@ -19,6 +19,7 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -47,6 +48,17 @@ struct TrainConfig {
         v("threads", threads), v("max_steps", max_steps), v("checkpoint_every", checkpoint_every), v("log_every", log_every);
         v("samples", samples), v("resume", resume), v("cache", cache), v("train", train), v("eval", eval);
     }
+    // Checked right after parsing, before any file is written: 0 here is a division or an empty loop later.
+    void validate() const
+    {
+        using io::check_config;
+        check_config(!data.empty() && !out.empty(), "data", "and out must name folders");
+        check_config(checkpoint_every > 0 && log_every > 0, "checkpoint_every", "and log_every must be > 0");
+        check_config(train.batch > 0 && train.epochs > 0, "train.batch", "and train.epochs must be > 0");
+        check_config(train.warmup_epochs <= train.epochs, "train.warmup_epochs", "must not exceed train.epochs");
+        check_config(std::isfinite(train.adamw.lr) && train.adamw.lr > 0, "train.adamw.lr", "must be a positive number");
+        check_config(eval.batch > 0, "eval.batch", "must be > 0");
+    }
 };
 
 constexpr const char* embedded_config = R"({"net": "cnn_ed", "preset": "cpu", "resolution": "64x64",
@@ -68,8 +80,13 @@ struct Log {
     void load(std::uint64_t upto)
     {
         std::ifstream in(path);
-        for (std::string s; std::getline(in, s);)
-            if (auto j = io::Json::parse(s, nullptr, false); !j.is_discarded() && j.value("step", upto + 1) <= upto) lines.push_back(s);
+        for (std::string s; std::getline(in, s);) {
+            try {  // a damaged line (a kill mid-write, or nested past the bound) is dropped like a later one
+                const auto j = io::detail::parse_json_text<io::Json>(s, path.string());
+                if (j.is_object() && j.contains("step") && j["step"].is_number_unsigned() && j["step"].get<std::uint64_t>() <= upto) lines.push_back(s);
+            } catch (const io::Error&) {
+            }
+        }
     }
     void add(const io::Json& j)
     {
@@ -98,7 +115,6 @@ int run(const TrainConfig& cfg)
     Rng init = Rng(cfg.seed).split(100);
     net->init(init);
     vision::ViewSynthesisTrainer trainer(*net, cfg.train, train.size(), cfg.seed, &pool);
-    fs::create_directories(fs::path(cfg.out) / "samples");
     const fs::path ckpt = fs::path(cfg.out) / "checkpoint.bin";
     Log log{fs::path(cfg.out) / "log.jsonl", {}};
     if (cfg.resume && fs::exists(ckpt)) {
@@ -106,6 +122,8 @@ int run(const TrainConfig& cfg)
         std::printf("resumed from %s at step %llu\n", ckpt.c_str(), (unsigned long long)trainer.step());
     }
     log.load(trainer.step());
+    // Only now, with the resume check passed, does the run write into out.
+    fs::create_directories(fs::path(cfg.out) / "samples");
     io::save_config(cfg, fs::path(cfg.out) / "config.json");
     const std::uint64_t limit = cfg.max_steps ? std::min<std::uint64_t>(cfg.max_steps, trainer.total_steps()) : trainer.total_steps();
     std::printf("%s/%s at %zux%zu: %zu parameters, %zu train / %zu test pairs (%s), %zu steps per epoch, %llu steps, %zu threads\n",
@@ -211,6 +229,7 @@ int main(int argc, char** argv)
 try {
     auto cfg = io::config_from_string<TrainConfig>(embedded_config);
     if (io::apply_command_line(cfg, argc, argv).help) return std::printf("%s\n", io::to_json(cfg).dump(2).c_str()), 0;
+    cfg.validate();
     if (cfg.resolution == "64x64") return run_net<Shape<64, 64, 3>>(cfg);
     // Each size is 8 more instantiations of the nets (minutes of compile time): the thesis's
     // Table III sizes are built with -DPARALLAX_VS_ALL_SIZES=1 (e.g. CXXFLAGS at configure time).

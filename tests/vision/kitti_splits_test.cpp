@@ -6,6 +6,8 @@
 #include <fstream>
 #include <set>
 
+#include <unistd.h>
+
 using namespace parallax::vision;
 namespace fs = std::filesystem;
 

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# tests/examples/bad_config_test.sh BIN_DIR: every example program refuses a zero or empty value
+# before it writes anything, and a run that cannot resume leaves its --out as it was (issue 18:
+# --eval_every=0 was a SIGFPE and --seeds=[] a SIGSEGV, after config.json had been overwritten).
+set -uo pipefail
+bin="$1"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+# expect_refusal NAME PROGRAM ARGS...: exit status 1 or 2 (examples/cli.hpp's usage error, not a
+# signal), a [parallax.io.*] message, no $tmp/NAME made.
+expect_refusal() {
+    local name="$1" prog="$2"; shift 2
+    [[ -x "$bin/$prog" ]] || { echo "skip: $prog not built"; return; }
+    local out
+    out="$("$bin/$prog" "$@" --out="$tmp/$name" 2>&1)"
+    local rc=$?
+    if [[ ($rc -ne 1 && $rc -ne 2) || "$out" != *"[parallax.io."* || -e "$tmp/$name" ]]; then
+        echo "FAIL: $prog $* (exit $rc, $( [[ -e "$tmp/$name" ]] && echo "wrote $tmp/$name" || echo "wrote nothing")): $out"
+        fails=$((fails + 1))
+    else
+        echo "ok: $prog $*: ${out##*] }"
+    fi
+}
+expect_refusal p1 pipeline --eval_every=0
+expect_refusal p2 pipeline --seeds=[]
+expect_refusal p3 pipeline --seeds=[1,1]
+expect_refusal p4 pipeline --agent.n_envs=0
+expect_refusal n1 train_navigation --eval_every=0
+expect_refusal n2 train_navigation --seeds=[]
+expect_refusal n3 train_navigation --steps=0
+expect_refusal v1 train_view_synthesis --log_every=0
+expect_refusal v2 train_view_synthesis --checkpoint_every=0
+expect_refusal v3 train_view_synthesis --train.batch=0
+expect_refusal d1 make_stereo_dataset --pairs_per_scene=0
+expect_refusal d2 make_stereo_dataset --baselines=[]
+expect_refusal f1 fly --frame_every=0
+expect_refusal r1 render_scene --size=0
+
+# A checkpoint the config cannot resume: the run fails, and config.json and stereo.png stay as they were.
+if [[ -x "$bin/pipeline" ]]; then
+    out="$tmp/resume"
+    mkdir -p "$out/seed_1"
+    echo '{"written": "by an earlier run"}' > "$out/config.json"
+    printf 'not a checkpoint' > "$out/seed_1/checkpoint.bin"
+    msg="$("$bin/pipeline" --out="$out" 2>&1)"
+    rc=$?
+    if [[ $rc -ne 1 || "$(cat "$out/config.json")" != '{"written": "by an earlier run"}' || -e "$out/stereo.png" || "$msg" != *checkpoint.bin* ]]; then
+        echo "FAIL: pipeline with an unusable checkpoint (exit $rc): $msg; $(ls "$out")"
+        fails=$((fails + 1))
+    else
+        echo "ok: pipeline with an unusable checkpoint: nothing rewritten (${msg##*] })"
+    fi
+fi
+echo "bad_config_test: $fails failed"
+[[ $fails -eq 0 ]]
