@@ -175,7 +175,8 @@ mkdir -p "$san_dir"
 san_flags=(-std=c++20 -O1 -g0 -Wall -Wextra -Iinclude -isystem /usr/include/eigen3 -isystem /usr/include/stb -DEIGEN_DONT_PARALLELIZE
            -DDOCTEST_CONFIG_SUPER_FAST_ASSERTS -DPARALLAX_TEST_DATA_DIR="\"$repo/tests/data\"" -fsanitize=address,undefined
            -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-san_tests=(tests/io/*_test.cpp tests/vision/kitti_raw_test.cpp tests/vision/kitti_splits_test.cpp tests/vision/stereo_folder_test.cpp
+# The loaders' tests, named (not globbed): each costs CI time under the sanitizers.
+san_tests=(tests/io/{atomic_file,checkpoint,json_config,png,safetensors}_test.cpp tests/vision/kitti_raw_test.cpp tests/vision/kitti_splits_test.cpp tests/vision/stereo_folder_test.cpp
            tests/vision/stereo_loader_test.cpp)
 export clangxx san_dir
 export san_flags_joined="${san_flags[*]}"
