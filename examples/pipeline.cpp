@@ -91,6 +91,8 @@ try {
                                   "too small to learn; writes results/pipeline/report.md",
                                   "pipeline --ceiling.steps=200000 --view_synthesis.steps=20000"});
     if (args.quiet) cfg.ceiling.progress = cfg.view_synthesis.progress = false;
+    cfg.ceiling.validate();
+    cfg.view_synthesis.validate();
     PARALLAX_ASSERT(cfg.ceiling.extractor == "ground_truth_depth" && cfg.view_synthesis.extractor == "view_synthesis" &&
                         cfg.ceiling.resolution == 32 && cfg.view_synthesis.resolution == 32 && cfg.view_synthesis.architecture == "cnn_ed" &&
                         cfg.view_synthesis.preset == "cpu" && cfg.ceiling.terrain == "indoor" && cfg.view_synthesis.terrain == "indoor",
@@ -101,9 +103,9 @@ try {
         std::fflush(stdout);
     };
     std::printf("parallax pipeline (small embedded scale of the thesis's navigation experiment)\n");
-    write_stereo(cfg.view_synthesis, cfg.out);
     const auto ceiling = nav_run::run<Env, Ceiling>(cfg.ceiling, print);
     const auto vs = nav_run::run<Env, ViewSynthesis>(cfg.view_synthesis, print);
+    write_stereo(cfg.view_synthesis, cfg.out);  // after the runs, which validate and check their resume before writing anything
     std::string md = "# parallax pipeline: the main job's report\n\n"
                      "PPO drone navigation indoors at 32x32 (SPEC Decisions 15-23), trained and evaluated deterministically on fixed "
                      "maps at the embedded scale below; each agent's folder holds its report, learning curve (progress.png) and "
