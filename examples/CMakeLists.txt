@@ -7,8 +7,10 @@ foreach(src ${PARALLAX_EXAMPLE_SOURCES})
     target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
 endforeach()
 
-# The navigation study program's resume and shard split, end to end (seconds).
+# The study programs' resume (and the navigation one's shard split), end to end (seconds each).
 if(PARALLAX_BUILD_TESTS)
     add_test(NAME reproduce_navigation_resume
              COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_reproduce_navigation.sh ${CMAKE_BINARY_DIR})
+    add_test(NAME reproduce_view_synthesis_resume
+             COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_reproduce_view_synthesis_resume.sh ${CMAKE_BINARY_DIR})
 endif()

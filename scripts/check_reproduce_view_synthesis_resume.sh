@@ -1,0 +1,41 @@
+#!/bin/sh
+# Exact resume of examples/reproduce_view_synthesis: a study stopped by --time-budget after every
+# single training step (the program always takes one step per session) and re-run with the same --out
+# until it finishes must write the same report (every row, curve point and reference row; timings
+# aside) as a run that never stopped. Registered with ctest; about 10 s on 2 cores.
+#   scripts/check_reproduce_view_synthesis_resume.sh BUILD_DIR
+set -eu
+bin="$1/examples/reproduce_view_synthesis"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+"$1/examples/make_stereo_dataset" --size=64 --train=24 --test=8 --baselines=[0.5] --threads=2 --out="$tmp/data" >/dev/null 2>&1
+common="--study=architectures --data=$tmp/data --nets=[\"cnn_ed\"] --pairs=[24,8] --epochs=2 --warmup_epochs=1 --threads=2 \
+  --curve_images=4 --figure_pairs=2"
+"$bin" $common --out="$tmp/a" >/dev/null
+n=0
+while :; do
+    rc=0
+    "$bin" $common --out="$tmp/b" --time-budget=1e-9 >"$tmp/session.log" || rc=$?
+    n=$((n + 1))
+    [ "$rc" -eq 0 ] && break
+    if [ "$rc" -ne 3 ]; then cat "$tmp/session.log"; echo "session $n failed (exit $rc)"; exit 1; fi
+    if [ "$n" -ge 40 ]; then echo "no end after 40 sessions"; exit 1; fi
+done
+grep -q "resumed" "$tmp/session.log" || { echo "the last session did not resume"; exit 1; }
+[ "$n" -ge 3 ] || { echo "the time budget never stopped the run ($n sessions)"; exit 1; }
+python3 - "$tmp/a/architectures.json" "$tmp/b/architectures.json" "$n" <<'PY'
+import json, sys
+def strip(j):  # timings differ between runs by nature
+    if isinstance(j, dict): return {k: strip(v) for k, v in j.items() if k not in ("timing",)}
+    if isinstance(j, list): return [strip(v) for v in j]
+    return j
+a, b = (strip(json.load(open(p))) for p in sys.argv[1:3])
+rows = [r for d in a["datasets"] for r in d["rows"]]
+net = [r for r in rows if "net" in r][0]
+print(f"{sys.argv[3]} sessions; {len(rows)} rows; {len(net['curve'])} curve points; net test PSNR "
+      f"{net['test']['psnr']!r} vs {[r for d in b['datasets'] for r in d['rows'] if 'net' in r][0]['test']['psnr']!r}")
+if a != b or not a["finished"]:
+    print("RESUME MISMATCH")
+    sys.exit(1)
+print("resume exact")
+PY
