@@ -53,6 +53,7 @@ struct StudyConfig {
     std::size_t threads = 0;
     std::uint64_t seed = 1;
     int num_disparities = 32;  // depth study: SGM range at the working size
+    bool eval_train_mode = false;  // Decision 4: true scores as the thesis code (batch statistics, DropPath on)
     vision::ViewSynthesisTrainOptions train;
     template <class V>
     void fields(V& v)
@@ -60,7 +61,7 @@ struct StudyConfig {
         v("study", study), v("data", data), v("indoor", indoor), v("nets", nets), v("net", net), v("preset", preset);
         v("resolution", resolution), v("out", out), v("pairs", pairs), v("epochs", epochs), v("warmup_epochs", warmup_epochs);
         v("time_budget", time_budget), v("curve_images", curve_images), v("figure_pairs", figure_pairs), v("threads", threads);
-        v("seed", seed), v("num_disparities", num_disparities), v("train", train);
+        v("seed", seed), v("num_disparities", num_disparities), v("eval_train_mode", eval_train_mode), v("train", train);
     }
 };
 
@@ -291,6 +292,46 @@ void write_figure(const fs::path& file, const std::vector<std::array<vision::Ima
     io::write_png(file, img);
 }
 
+// The training-loss curves of a study as a plain line chart: x = epoch 0..max, y = mean training loss
+// from 0 to the largest, one colour per setup in the order the markdown lists them (io/plot.hpp, which
+// labels axes, is not on main yet, so the axes carry no text and the markdown gives the scale).
+void write_curves(const fs::path& file, const std::vector<std::vector<double>>& curves)
+{
+    constexpr std::size_t w = 480, h = 320, m = 24;
+    constexpr std::uint8_t colours[][3] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {127, 127, 127}};
+    io::Image8 img{w, h, 3, std::vector<std::uint8_t>(w * h * 3, 255)};
+    auto put = [&](long x, long y, const std::uint8_t* c) {
+        if (x < 0 || y < 0 || x >= long(w) || y >= long(h)) return;
+        for (int k = 0; k < 3; ++k) img.pixels[(std::size_t(y) * w + std::size_t(x)) * 3 + k] = c[k];
+    };
+    const std::uint8_t black[3] = {0, 0, 0};
+    for (std::size_t x = m; x < w - m / 2; ++x) put(long(x), long(h - m), black);
+    for (std::size_t y = m / 2; y <= h - m; ++y) put(long(m), long(y), black);
+    double top = 0;
+    std::size_t n = 1;
+    for (const auto& c : curves) {
+        for (const double v : c) top = std::max(top, v);
+        n = std::max(n, c.size());
+    }
+    if (top <= 0) return;
+    auto px = [&](std::size_t e, double v) {
+        return std::pair{double(m) + double(e) / double(n) * double(w - 3 * m / 2), double(h - m) - v / top * double(h - 3 * m / 2)};
+    };
+    for (std::size_t e = 0; e <= n; ++e) {  // a tick per epoch
+        const auto [x, y] = px(e, 0);
+        for (int d = 0; d < 4; ++d) put(long(x), long(y) + d, black);
+    }
+    for (std::size_t i = 0; i < curves.size(); ++i)
+        for (std::size_t e = 1; e < curves[i].size(); ++e) {  // point e - 1 sits at epoch e
+            const auto [x0, y0] = px(e, curves[i][e - 1]);
+            const auto [x1, y1] = px(e + 1, curves[i][e]);
+            for (int t = 0; t <= 200; ++t)
+                for (int d = -1; d <= 1; ++d)
+                    put(std::lround(x0 + (x1 - x0) * t / 200.0), std::lround(y0 + (y1 - y0) * t / 200.0) + d, colours[i % 8]);
+        }
+    io::write_png(file, img);
+}
+
 // Trains (or resumes) one setup until it is done or the session's budget is spent, then scores it.
 // Returns the row, or null when stopped.
 template <class Net>
@@ -309,8 +350,9 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
     Rng init = Rng(cfg.seed).split(100);
     net->init(init);
     vision::ViewSynthesisTrainer trainer(*net, s.train, train.size(), cfg.seed, &pool);
-    const io::Json identity = {{"net", s.net}, {"preset", cfg.preset}, {"resolution", cfg.resolution}, {"dataset", d.path}, {"variant", s.variant},
+    io::Json identity = {{"net", s.net}, {"preset", cfg.preset}, {"resolution", cfg.resolution}, {"dataset", d.path}, {"variant", s.variant},
                                {"pairs", {d.n_train, d.n_test}}, {"seed", cfg.seed}, {"train", io::to_json(s.train)}};
+    if (cfg.eval_train_mode) identity["eval"] = "train mode";
     io::Json state = {{"curve", io::Json::array()}, {"loss_sum", 0.0}, {"loss_n", 0}, {"seconds", 0.0}, {"sessions", 0}};
     if (fs::exists(ckpt)) {
         io::Json meta = trainer.load(ckpt);
@@ -327,6 +369,7 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
         trainer.save(ckpt, {{"setup", identity}, {"state", state}});
     };
     vision::ViewSynthesisEvalOptions eval;
+    eval.train_mode = cfg.eval_train_mode;
     std::printf("  %s: %zu parameters, %zu train / %zu test pairs, %llu steps\n", s.key.c_str(), parameter_count(*net), train.size(), test.size(),
                 (unsigned long long)trainer.total_steps());
     while (trainer.step() < trainer.total_steps()) {
@@ -426,8 +469,9 @@ std::vector<Setup> setups_of(const StudyConfig& cfg, const std::vector<Dataset>&
     auto add = [&](const std::string& net, const Dataset& d, const std::string& variant, vision::ViewSynthesisTrainOptions o) {
         o.epochs = cfg.epochs, o.warmup_epochs = cfg.warmup_epochs;
         char key[160];
-        std::snprintf(key, sizeof key, "%s_%s_%s_%s_%s_%zux%zu_e%zu_s%llu", net.c_str(), cfg.preset.c_str(), cfg.resolution.c_str(),
-                      d.name.c_str(), variant.c_str(), d.n_train, d.n_test, cfg.epochs, (unsigned long long)cfg.seed);
+        std::snprintf(key, sizeof key, "%s_%s_%s_%s_%s_%zux%zu_e%zu_s%llu%s", net.c_str(), cfg.preset.c_str(), cfg.resolution.c_str(),
+                      d.name.c_str(), variant.c_str(), d.n_train, d.n_test, cfg.epochs, (unsigned long long)cfg.seed,
+                      cfg.eval_train_mode ? "_evaltrain" : "");
         out.push_back({net, d.path, variant, o, key});
     };
     const auto& base = cfg.train;
@@ -502,6 +546,9 @@ std::string report_md(const StudyConfig& cfg, const io::Json& rep)
     md += rep["notes"].get<std::string>() + "\n";
     // The curves as numbers (a loss-curve plot needs io/plot.hpp, not on main yet).
     md += "\n## Training curves (mean training loss per epoch; test PSNR on the first " + std::to_string(cfg.curve_images) + " test pairs)\n\n";
+    md += "`figures/" + cfg.study + "_loss.png`: mean training loss (y, from 0 at the bottom axis to " + rep["loss_top"].dump() +
+          " at the top) against epoch (x, a tick per epoch from 0), one line per setup in the order and colours listed here "
+          "(blue, orange, green, red, purple, brown, pink, grey); the axes carry no text until io/plot.hpp lands.\n\n";
     for (const auto& ds : rep["datasets"])
         for (const auto& r : ds["rows"]) {
             if (!r.contains("curve")) continue;
@@ -592,6 +639,17 @@ try {
                   cfg.preset.c_str(), cfg.resolution.c_str(), data[0].n_train, data[0].n_test, cfg.epochs, cfg.warmup_epochs, cfg.train.batch,
                   (unsigned long long)cfg.seed, machine().c_str(), pool.size());
     rep["scale"] = scale;
+    std::vector<std::vector<double>> curves;
+    double top = 0;
+    for (const auto& ds : rep["datasets"])
+        for (const auto& r : ds["rows"])
+            if (r.contains("curve")) {
+                curves.emplace_back();
+                for (const auto& p : r["curve"]) curves.back().push_back(p["train_loss"].get<double>()), top = std::max(top, curves.back().back());
+            }
+    rep["loss_top"] = top;
+    fs::create_directories(fs::path(cfg.out) / "figures");
+    write_curves(fs::path(cfg.out) / "figures" / (cfg.study + "_loss.png"), curves);
     rep["finished"] = finished;
     rep["notes"] = std::string(
         "LPIPS is not computed: it needs VGG16 and LPIPS weights that cannot be downloaded here (SPEC Decision 10). "
