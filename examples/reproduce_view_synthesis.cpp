@@ -339,17 +339,40 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
 {
     constexpr std::size_t H = Net::in_shape::dim(0), W = Net::in_shape::dim(1);
     const fs::path dir = fs::path(cfg.out) / "runs" / s.key, ckpt = dir / "checkpoint.bin", result = dir / "result.json";
-    if (fs::exists(result)) {
-        const auto bytes = io::read_file(result);
-        return io::Json::parse(bytes.begin(), bytes.end());
-    }
-    fs::create_directories(dir);
     const vision::StereoLoader<H, W> train_all(*d.folder, "train", false, &pool), test_all(*d.folder, "test", false, &pool);
     const Subset<H, W> train{&train_all, d.n_train}, test{&test_all, d.n_test};
+    auto depth_row = [&](const Net& n) {  // left -> right predictions of every test pair through SGM
+        auto sd = make_stereo_depth(cfg);
+        vision::DepthErrorMean dm;
+        Tensor<typename Net::in_shape> left, right, pred;
+        typename Net::Cache cache;
+        for (std::size_t first = 0; first < d.n_test; first += 8) {
+            std::vector<std::size_t> ks;
+            for (std::size_t k = first; k < std::min(d.n_test, first + 8); ++k) ks.push_back(k);
+            test.load_batch(std::span<const std::size_t>(ks), left, right, &pool);
+            Context ctx{Mode::eval, &pool, Rng(cfg.seed)};
+            n.forward(left, 0.f, pred, cache, ctx);
+            for (std::size_t b = 0; b < ks.size(); ++b) dm.add(depth_of(sd, d, d.test[ks[b]], vision::view_of(pred, b), &pool));
+        }
+        return to_json(dm.mean());
+    };
     auto net = std::make_unique<Net>();
     Rng init = Rng(cfg.seed).split(100);
     net->init(init);
     vision::ViewSynthesisTrainer trainer(*net, s.train, train.size(), cfg.seed, &pool);
+    if (fs::exists(result)) {  // done; a depth study of a run another study trained scores its kept weights
+        const auto bytes = io::read_file(result);
+        io::Json row = io::Json::parse(bytes.begin(), bytes.end());
+        if (cfg.study == "depth" && !row.contains("depth")) {
+            if (!fs::exists(ckpt))
+                throw io::Error("missing", ckpt.string(), "the depth study needs this finished run's weights; delete " + result.string() + " to train it again");
+            trainer.load(ckpt);
+            row["depth"] = depth_row(*net);
+            io::write_file_atomic(result, row.dump(1) + "\n");
+        }
+        return row;
+    }
+    fs::create_directories(dir);
     io::Json identity = {{"net", s.net}, {"preset", cfg.preset}, {"resolution", cfg.resolution}, {"dataset", d.path}, {"variant", s.variant},
                                {"pairs", {d.n_train, d.n_test}}, {"seed", cfg.seed}, {"train", io::to_json(s.train)}};
     if (cfg.eval_train_mode) identity["eval"] = "train mode";
@@ -412,24 +435,10 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
     io::Json row = {{"net", s.net}, {"dataset", d.name}, {"variant", s.variant}, {"parameters", parameter_count(*net)},
                     {"test", to_json(Scores{m.psnr, m.ssim, m.images})}, {"curve", state["curve"]}, {"steps", trainer.step()},
                     {"epochs", cfg.epochs}, {"figure", figure}};
-    if (cfg.study == "depth") {  // left -> right predictions of every test pair through SGM
-        auto sd = make_stereo_depth(cfg);
-        vision::DepthErrorMean dm;
-        Tensor<typename Net::in_shape> left, right, pred;
-        typename Net::Cache cache;
-        for (std::size_t first = 0; first < d.n_test; first += 8) {
-            std::vector<std::size_t> ks;
-            for (std::size_t k = first; k < std::min(d.n_test, first + 8); ++k) ks.push_back(k);
-            test.load_batch(std::span<const std::size_t>(ks), left, right, &pool);
-            Context ctx{Mode::eval, &pool, Rng(cfg.seed)};
-            net->forward(left, 0.f, pred, cache, ctx);
-            for (std::size_t b = 0; b < ks.size(); ++b) dm.add(depth_of(sd, d, d.test[ks[b]], vision::view_of(pred, b), &pool));
-        }
-        row["depth"] = to_json(dm.mean());
-    }
+    if (cfg.study == "depth") row["depth"] = depth_row(*net);
     row["timing"] = {{"train_seconds", state["seconds"]}, {"sessions", state["sessions"]}};
     io::write_file_atomic(result, row.dump(1) + "\n");
-    fs::remove(ckpt);  // the weights are not results; result.json marks the setup done
+    // result.json marks the setup done; the final weights stay (git ignores them) for a later depth study.
     return row;
 }
 
