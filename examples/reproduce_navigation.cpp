@@ -346,7 +346,9 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
                    {"curve", {{"steps", r.curve.steps}, {"progress_mean", r.curve.mean}, {"progress_std", r.curve.sd}}}};
         const std::string cells = r.finished.empty() ? "- | - | -" : summary_cells(s);
         if (!masked) {
-            md += "| " + r.setup.name + " | " + done + " | " + cells + " | " + r.setup.thesis + " |\n";
+            std::string thesis = r.setup.thesis;  // its cells are " | "-separated: escape them inside one markdown cell
+            for (std::size_t p = thesis.find(" | "); p != std::string::npos; p = thesis.find(" | ", p + 4)) thesis.replace(p, 3, " \\| ");
+            md += "| " + r.setup.name + " | " + done + " | " + cells + " | " + thesis + " |\n";
         } else {
             // Pool the masked evaluations: each seed stored summaries (mean/std of its episodes) per mask.
             Json per_mask = Json::object();
