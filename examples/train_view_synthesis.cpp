@@ -4,12 +4,17 @@
 // Net "swin_unet" | "swin_ed" | "cnn_unet" | "cnn_ed", preset "cpu" | "paper", resolution "64x64" |
 // "224x224" | "128x384" (the last two when built with -DPARALLAX_VS_ALL_SIZES=1). Writes to `out`: log.jsonl, checkpoint.bin (every N steps; a
 // rerun with the same out resumes exactly), samples/epoch_NNN.png (input | target | prediction),
-// summary.json and summary.md (the scale it ran at, next to the thesis's Table III).
+// loss.png and test_psnr.png (each figure also .svg), summary.json and summary.md (the scale it ran
+// at, next to the thesis's Table III).
 //   make_stereo_dataset --size=64 --train=400 --test=80 --out=data/stereo64 --baselines=[0.5]
 //   train_view_synthesis --data=data/stereo64/baseline_0.50m --net=swin_unet --train.epochs=5 --train.warmup_epochs=1
+#include "cli.hpp"
+#include "progress.hpp"
+
 #include "parallax/io/atomic_file.hpp"
+#include "parallax/io/image_grid.hpp"
 #include "parallax/io/json_config.hpp"
-#include "parallax/io/png.hpp"
+#include "parallax/io/plot.hpp"
 #include "parallax/nets/cnn_encoder_decoder.hpp"
 #include "parallax/nets/cnn_unet.hpp"
 #include "parallax/nets/swin_encoder_decoder.hpp"
@@ -23,7 +28,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <unistd.h>
 
 using namespace parallax;
 namespace fs = std::filesystem;
@@ -80,15 +84,26 @@ struct Log {
     }
 };
 
-std::string clock_text(double s)
+// Training loss and test PSNR against steps, from the log (rewritten after every evaluation).
+void plot_curves(const Log& log, const fs::path& out, const std::string& title)
 {
-    char b[32];
-    std::snprintf(b, sizeof b, "%02d:%02d:%02d", int(s / 3600), int(s / 60) % 60, int(s) % 60);
-    return b;
+    io::Series loss{.label = "training loss (mean over log_every steps)"}, psnr{.label = "test PSNR", .marker_size = 3};
+    for (const auto& l : log.lines) {
+        const auto j = io::Json::parse(l, nullptr, false);
+        if (j.is_discarded() || !j.contains("step")) continue;
+        if (j.contains("loss") && j["loss"].is_number()) loss.x.push_back(j["step"].get<double>()), loss.y.push_back(j["loss"].get<double>());
+        if (j.contains("test_psnr") && j["test_psnr"].is_number()) psnr.x.push_back(j["step"].get<double>()), psnr.y.push_back(j["test_psnr"].get<double>());
+    }
+    io::Plot lp{.title = "Training loss: " + title, .x_label = "training steps", .y_label = "loss"};
+    lp.add_series(std::move(loss));
+    lp.write_png(out / "loss.png"), lp.write_svg(out / "loss.svg");
+    io::Plot pp{.title = "Test PSNR: " + title, .x_label = "training steps", .y_label = "PSNR (dB)"};
+    pp.add_series(std::move(psnr));
+    pp.write_png(out / "test_psnr.png"), pp.write_svg(out / "test_psnr.svg");
 }
 
 template <class Net>
-int run(const TrainConfig& cfg)
+int run(const TrainConfig& cfg, bool quiet)
 {
     constexpr std::size_t H = Net::in_shape::dim(0), W = Net::in_shape::dim(1);
     ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
@@ -113,9 +128,13 @@ int run(const TrainConfig& cfg)
                 trainer.steps_per_epoch(), (unsigned long long)limit, pool.size());
 
     vision::ViewSynthesisMetrics metrics;
-    auto evaluate = [&](std::size_t epoch) {  // PSNR/SSIM on the test split, and a PNG of the first predictions
+    Progress bar(stderr, limit, {.quiet = quiet}, trainer.step());
+    const std::string title = cfg.net + " (" + cfg.preset + ", " + cfg.resolution + ")";
+    auto evaluate = [&](std::size_t epoch) {  // PSNR/SSIM on the test split, and a grid of the first predictions
         const std::size_t ns = std::min(cfg.samples, test.size());
-        io::Image8 sheet{3 * W, ns * H, 3, std::vector<std::uint8_t>(ns * H * 3 * W * 3)};
+        io::ImageGrid sheet{.title = "epoch " + std::to_string(epoch) + ", " + title + ": test pairs", .columns = 3,
+                            .scale = std::max<std::size_t>(1, 256 / std::max(H, W))};
+        std::vector<io::Image8> cells(3 * ns, io::Image8{W, H, 3, std::vector<std::uint8_t>(W * H * 3)});
         metrics = vision::evaluate_view_synthesis(*net, test, cfg.eval, &pool, Rng(cfg.seed).split(200).split(epoch),
                                                   [&](std::size_t k, int, const auto& in, const auto& tgt, const auto& pred, std::size_t b) {
             if (k >= ns) return;
@@ -123,17 +142,20 @@ int run(const TrainConfig& cfg)
             for (std::size_t p = 0; p < 3; ++p)
                 for (std::size_t y = 0; y < H; ++y)
                     for (std::size_t x = 0; x < W * 3; ++x)
-                        sheet.pixels[((k * H + y) * 3 * W + p * W) * 3 + x] = std::uint8_t(std::clamp((*parts[p])(b, y, x / 3, x % 3), 0.f, 1.f) * 255.f + 0.5f);
+                        cells[3 * k + p].pixels[y * W * 3 + x] = std::uint8_t(std::clamp((*parts[p])(b, y, x / 3, x % 3), 0.f, 1.f) * 255.f + 0.5f);
         });
+        static constexpr const char* captions[3] = {"input view", "target view", "prediction"};
+        for (std::size_t i = 0; i < cells.size(); ++i) sheet.add(cells[i], i < 3 ? captions[i] : "");  // captions on the first row
         char name[32];
-        std::snprintf(name, sizeof name, "epoch_%03zu.png", epoch);
-        if (ns) io::write_png(fs::path(cfg.out) / "samples" / name, sheet);
+        std::snprintf(name, sizeof name, "epoch_%03zu", epoch);
+        if (ns) sheet.write_png(fs::path(cfg.out) / "samples" / (std::string(name) + ".png")), sheet.write_svg(fs::path(cfg.out) / "samples" / (std::string(name) + ".svg"));
         log.add({{"step", trainer.step()}, {"epoch", epoch}, {"test_psnr", metrics.psnr}, {"test_ssim", metrics.ssim},
                  {"test_images", metrics.images}, {"eval_mode", cfg.eval.train_mode ? "train" : "inference"}});
-        std::fprintf(stderr, "\nepoch %zu: test PSNR %.2f dB, SSIM %.4f over %zu pairs\n", epoch, metrics.psnr, metrics.ssim, metrics.images);
+        plot_curves(log, cfg.out, title);
+        bar.interrupt();
+        std::fprintf(stderr, "epoch %zu: test PSNR %.2f dB, SSIM %.4f over %zu pairs\n", epoch, metrics.psnr, metrics.ssim, metrics.images);
     };
 
-    const bool tty = isatty(2);
     const auto t0 = std::chrono::steady_clock::now();
     const std::uint64_t first = trainer.step();
     double window = 0;
@@ -143,11 +165,12 @@ int run(const TrainConfig& cfg)
         window += s.loss, ++in_window;
         const std::uint64_t t = trainer.step();
         const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        const double ips = double((t - first) * cfg.train.batch) / secs, eta = secs / double(t - first) * double(limit - t);
-        if (tty || t % cfg.log_every == 0)
-            std::fprintf(stderr, "%s[%-30.*s] step %llu/%llu loss %.5f %.1f images/s ETA %s%s", tty ? "\r" : "", int(30 * t / limit),
-                         "==============================", (unsigned long long)t, (unsigned long long)limit, s.loss, ips,
-                         clock_text(eta).c_str(), tty ? "" : "\n");
+        const double ips = double((t - first) * cfg.train.batch) / secs;
+        if (bar.due()) {
+            char extra[96];
+            std::snprintf(extra, sizeof extra, "loss %.5f  %.1f images/s", s.loss, ips);
+            bar.show(t, extra);
+        }
         if (t % cfg.log_every == 0 || t == limit) {
             log.add({{"step", t}, {"epoch", trainer.epoch()}, {"loss", window / double(in_window)}, {"lr", s.lr}, {"images_per_s", ips}});
             window = 0, in_window = 0;
@@ -193,30 +216,37 @@ int run(const TrainConfig& cfg)
 }
 
 template <class Image>
-int run_net(const TrainConfig& cfg)
+int run_net(const TrainConfig& cfg, bool quiet)
 {
     const std::string k = cfg.net + "/" + cfg.preset;
-    if (k == "swin_unet/cpu") return run<SwinUNetCpu<Image>>(cfg);
-    if (k == "swin_unet/paper") return run<SwinUNetPaper<Image>>(cfg);
-    if (k == "swin_ed/cpu") return run<SwinEncoderDecoderCpu<Image>>(cfg);
-    if (k == "swin_ed/paper") return run<SwinEncoderDecoderPaper<Image>>(cfg);
-    if (k == "cnn_unet/cpu") return run<CnnUNetCpu<Image>>(cfg);
-    if (k == "cnn_unet/paper") return run<CnnUNetPaper<Image>>(cfg);
-    if (k == "cnn_ed/cpu") return run<CnnEncoderDecoderCpu<Image>>(cfg);
-    if (k == "cnn_ed/paper") return run<CnnEncoderDecoderPaper<Image>>(cfg);
+    if (k == "swin_unet/cpu") return run<SwinUNetCpu<Image>>(cfg, quiet);
+    if (k == "swin_unet/paper") return run<SwinUNetPaper<Image>>(cfg, quiet);
+    if (k == "swin_ed/cpu") return run<SwinEncoderDecoderCpu<Image>>(cfg, quiet);
+    if (k == "swin_ed/paper") return run<SwinEncoderDecoderPaper<Image>>(cfg, quiet);
+    if (k == "cnn_unet/cpu") return run<CnnUNetCpu<Image>>(cfg, quiet);
+    if (k == "cnn_unet/paper") return run<CnnUNetPaper<Image>>(cfg, quiet);
+    if (k == "cnn_ed/cpu") return run<CnnEncoderDecoderCpu<Image>>(cfg, quiet);
+    if (k == "cnn_ed/paper") return run<CnnEncoderDecoderPaper<Image>>(cfg, quiet);
     throw io::Error("unknown_key", "config", "net/preset '" + k + "': net is swin_unet, swin_ed, cnn_unet or cnn_ed; preset cpu or paper");
 }
 
 int main(int argc, char** argv)
 try {
     auto cfg = io::config_from_string<TrainConfig>(embedded_config);
-    if (io::apply_command_line(cfg, argc, argv).help) return std::printf("%s\n", io::to_json(cfg).dump(2).c_str()), 0;
-    if (cfg.resolution == "64x64") return run_net<Shape<64, 64, 3>>(cfg);
+    const bool quiet = cli::parse(cfg, argc, argv,
+                                  {"train_view_synthesis",
+                                   "trains a view-synthesis net (swin_unet, swin_ed, cnn_unet, cnn_ed; cpu or paper preset) on a stereo\n"
+                                   "dataset folder (thesis Table III), bidirectionally; writes log.jsonl, checkpoint.bin (a re-run resumes),\n"
+                                   "samples/epoch_NNN.png (input | target | prediction), loss.png, test_psnr.png (each also .svg),\n"
+                                   "summary.json and summary.md to --out.",
+                                   "train_view_synthesis --data=data/stereo64/baseline_0.50m --net=swin_unet --train.epochs=5 --train.warmup_epochs=1"})
+                           .quiet;
+    if (cfg.resolution == "64x64") return run_net<Shape<64, 64, 3>>(cfg, quiet);
     // Each size is 8 more instantiations of the nets (minutes of compile time): the thesis's
     // Table III sizes are built with -DPARALLAX_VS_ALL_SIZES=1 (e.g. CXXFLAGS at configure time).
 #if defined(PARALLAX_VS_ALL_SIZES)
-    if (cfg.resolution == "224x224") return run_net<Shape<224, 224, 3>>(cfg);
-    if (cfg.resolution == "128x384") return run_net<Shape<128, 384, 3>>(cfg);
+    if (cfg.resolution == "224x224") return run_net<Shape<224, 224, 3>>(cfg, quiet);
+    if (cfg.resolution == "128x384") return run_net<Shape<128, 384, 3>>(cfg, quiet);
     throw io::Error("unknown_key", "config", "resolution '" + cfg.resolution + "': compiled sizes are 64x64, 224x224 and 128x384");
 #else
     throw io::Error("unknown_key", "config", "resolution '" + cfg.resolution +
