@@ -177,7 +177,7 @@ int fly(const FlyConfig& cfg)
     io::Plot top{.title = std::string(Env::terrain == Terrain::indoor ? "Indoor" : "Outdoor") + " map, seed " + std::to_string(cfg.seed) +
                           ": scripted flight (" + (r->info.success ? "success" : r->info.collision ? "crash" : "time out") + ")",
                  .x_label = "x (m)", .y_label = "y (m)", .x_min = std::max<double>(b.x_min, -8.0) - 1, .x_max = std::min<double>(b.x_max, 45.0) + 1,
-                 .y_min = b.y_min - 1, .y_max = b.y_max + 1};
+                 .y_min = b.y_min - 3, .y_max = b.y_max + 3};  // room below the wall for the scale bar
     top.equal_aspect = true;
     top.grid = false;
     top.legend = io::LegendPlace::outside;
@@ -217,7 +217,7 @@ int fly(const FlyConfig& cfg)
 
     const std::filesystem::path out(cfg.out);
     std::filesystem::create_directories(out);
-    top.write_png(out / "top_view.png", 1400, 760), top.write_svg(out / "top_view.svg", 1050, 570);
+    top.write_png(out / "top_view.png", 1400, 700), top.write_svg(out / "top_view.svg", 1050, 525);  // about the map's aspect
     onboard.write_png(out / "onboard.png"), onboard.write_svg(out / "onboard.svg");
     std::printf("wrote %s/top_view.png and %s/onboard.png (%zu columns: left above right), each also .svg\n", cfg.out.c_str(), cfg.out.c_str(),
                 lefts.size());

@@ -11,9 +11,11 @@
 #include "parallax/io/atomic_file.hpp"
 #include "parallax/io/checkpoint.hpp"
 #include "parallax/io/json_config.hpp"
-#include "parallax/io/png.hpp"
+#include "parallax/io/plot.hpp"
 #include "parallax/rl/nav_ppo.hpp"
 #include "parallax/sim/nav_env.hpp"
+
+#include "progress.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -48,7 +50,7 @@ struct RunConfig {
     bool masked = true;                        // Tables IV and VIII after training
     std::uint64_t checkpoint_every = 10;       // rollouts
     bool resume = true;
-    bool progress = true;
+    bool progress = true;                      // false (or --quiet): no progress bar / lines (examples/progress.hpp)
     std::string out = "results/train_navigation";
     rl::NavPpoConfig agent;
     sim::NavEnvParams env;
@@ -109,59 +111,48 @@ inline Json to_json(const Summary& s)
             {"progress_std", s.progress_sd}, {"success_rate", s.success}, {"collision_rate", s.collision}};
 }
 
-// A small RGB canvas for the report's figures.
-struct Canvas {
-    io::Image8 img;
-    Canvas(std::size_t w, std::size_t h, std::uint8_t bg = 255) { img = {w, h, 3, std::vector<std::uint8_t>(w * h * 3, bg)}; }
-    void put(int x, int y, std::array<std::uint8_t, 3> c)
-    {
-        if (x < 0 || y < 0 || x >= int(img.width) || y >= int(img.height)) return;
-        for (std::size_t k = 0; k < 3; ++k) img.at(std::size_t(y), std::size_t(x), k) = c[k];
-    }
-    void line(double ax, double ay, double bx, double by, std::array<std::uint8_t, 3> c, int thick = 1)
-    {
-        const int n = int(std::max(std::abs(bx - ax), std::abs(by - ay))) + 1;
-        for (int k = 0; k <= n; ++k) {
-            const double t = double(k) / n;
-            for (int d = 0; d < thick; ++d) put(int(ax + t * (bx - ax)) + d, int(ay + t * (by - ay)), c);
-        }
-    }
-    void disc(double cx, double cy, double r, std::array<std::uint8_t, 3> c)
-    {
-        for (int y = int(cy - r) - 1; y <= int(cy + r) + 1; ++y)
-            for (int x = int(cx - r) - 1; x <= int(cx + r) + 1; ++x)
-                if (std::hypot(x - cx, y - cy) <= r) put(x, y, c);
-    }
-};
-
 // Mission progress against steps: mean line, +-1 std band, one colour per curve (Figs. 6, 9, 11).
 struct Curve {
     std::string name;
     std::vector<double> steps, mean, sd;
 };
+// Writes <path>.png and <path>.svg.
 inline void plot_progress(const std::vector<Curve>& curves, double max_steps, const std::filesystem::path& path)
 {
-    const int w = 640, h = 360, l = 50, r = 20, t = 20, b = 40;
-    Canvas c(w, h);
-    auto px = [&](double s) { return l + (w - l - r) * s / std::max(max_steps, 1.0); };
-    auto py = [&](double p) { return h - b - (h - t - b) * std::clamp(p, 0.0, 1.0); };
-    for (int k = 0; k <= 4; ++k) c.line(l, py(k / 4.0), w - r, py(k / 4.0), {225, 225, 225});  // 0, 25, ..., 100 %
-    for (int k = 0; k <= 5; ++k) c.line(px(max_steps * k / 5), h - b, px(max_steps * k / 5), h - b + 5, {0, 0, 0});
-    c.line(l, h - b, w - r, h - b, {0, 0, 0});
-    c.line(l, t, l, h - b, {0, 0, 0});
-    const std::array<std::array<std::uint8_t, 3>, 5> colours{{{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189}}};
-    for (std::size_t i = 0; i < curves.size(); ++i) {
-        const auto& cv = curves[i];
-        const auto col = colours[i % colours.size()];
-        const std::array<std::uint8_t, 3> light{std::uint8_t(255 - (255 - col[0]) / 4), std::uint8_t(255 - (255 - col[1]) / 4),
-                                                std::uint8_t(255 - (255 - col[2]) / 4)};
-        for (std::size_t k = 0; k < cv.steps.size(); ++k) c.line(px(cv.steps[k]), py(cv.mean[k] - cv.sd[k]), px(cv.steps[k]), py(cv.mean[k] + cv.sd[k]), light, 3);
-        for (std::size_t k = 1; k < cv.steps.size(); ++k)
-            c.line(px(cv.steps[k - 1]), py(cv.mean[k - 1]), px(cv.steps[k]), py(cv.mean[k]), col, 2);
-        for (std::size_t k = 0; k < cv.steps.size(); ++k) c.disc(px(cv.steps[k]), py(cv.mean[k]), 3, col);
-        c.disc(w - r - 10, t + 10 + 14 * double(i), 4, col);  // legend swatch (names are in report.md)
+    io::Plot plot{.title = "Evaluation mission progress (mean ± std over seeds)", .x_label = "environment steps",
+                  .y_label = "mission progress (%)", .x_min = 0, .x_max = std::max(max_steps, 1.0), .y_min = 0, .y_max = 100};
+    for (const auto& cv : curves) {
+        io::Series s{.label = cv.name, .x = cv.steps, .marker_size = 3};
+        for (std::size_t k = 0; k < cv.mean.size(); ++k) s.y.push_back(100 * cv.mean[k]), s.y_std.push_back(100 * cv.sd[k]);
+        plot.add_series(std::move(s));
     }
-    io::write_png(path, c.img);
+    plot.write_png(std::filesystem::path(path).replace_extension(".png"));
+    plot.write_svg(std::filesystem::path(path).replace_extension(".svg"));
+}
+
+// Training curves from each seed's log.jsonl: episode reward and auxiliary loss against steps.
+inline void plot_training(const std::string& out, const std::vector<std::uint64_t>& seeds)
+{
+    io::Plot reward{.title = "Training episode reward", .x_label = "environment steps", .y_label = "mean episode reward"};
+    io::Plot aux{.title = "Auxiliary task loss", .x_label = "environment steps", .y_label = "auxiliary loss"};
+    bool any_aux = false;
+    for (std::uint64_t seed : seeds) {
+        std::ifstream f(std::filesystem::path(out) / ("seed_" + std::to_string(seed)) / "log.jsonl");
+        io::Series r{.label = "seed " + std::to_string(seed)}, a{.label = "seed " + std::to_string(seed)};
+        for (std::string line; std::getline(f, line);) {
+            const Json j = Json::parse(line, nullptr, false);
+            if (j.is_discarded() || j.value("type", "") != "train") continue;
+            const double steps = j["steps"].template get<double>();
+            r.x.push_back(steps), r.y.push_back(j["mean_return"].is_number() ? j["mean_return"].template get<double>() : NAN);
+            a.x.push_back(steps), a.y.push_back(j["aux_loss"].is_number() ? j["aux_loss"].template get<double>() : NAN);
+            any_aux = any_aux || std::isfinite(a.y.back());
+        }
+        reward.add_series(std::move(r));
+        aux.add_series(std::move(a));
+    }
+    const std::filesystem::path dir(out);
+    reward.write_png(dir / "reward.png"), reward.write_svg(dir / "reward.svg");
+    if (any_aux) aux.write_png(dir / "aux_loss.png"), aux.write_svg(dir / "aux_loss.svg");
 }
 
 // Top view of evaluation episodes on their maps (Fig. 8): the first map's obstacles and walls, and
@@ -175,28 +166,41 @@ void plot_top_view(const typename Env::Params& params, std::uint64_t eval_seed, 
     Env env(p);
     env.reset(Rng(eval_seed).split(0));
     const auto& world = env.episode().world;
-    const double s = 12, x0 = -6, x1 = 42, y0 = -13, y1 = 13;
-    Canvas c(std::size_t((x1 - x0) * s), std::size_t((y1 - y0) * s), 240);
-    auto X = [&](double x) { return (x - x0) * s; };
-    auto Y = [&](double y) { return (y1 - y) * s; };
+    io::Plot plot{.title = "Final evaluation trajectories (top view)", .x_label = "x (m)", .y_label = "y (m)",
+                  .x_min = -6, .x_max = 42, .y_min = -15, .y_max = 15};  // room below the wall for the scale bar
+    plot.equal_aspect = true;
+    plot.grid = false;
+    plot.legend = io::LegendPlace::outside;
+    plot.scale_bar = 5;
+    plot.scale_bar_label = "5 m";
     const auto& bb = world.bounds;
-    c.line(X(bb.x_min), Y(bb.y_min), X(bb.x_max), Y(bb.y_min), {60, 60, 60}, 2);
-    c.line(X(bb.x_min), Y(bb.y_max), X(bb.x_max), Y(bb.y_max), {60, 60, 60}, 2);
-    for (const auto& o : world.obstacles) c.disc(X(o.centre.x()), Y(o.centre.y()), o.radius * s, {200, 40, 30});
-    c.line(X(p.success_x), Y(-12), X(p.success_x), Y(12), {230, 180, 0});
+    plot.add_series({.label = "walls", .x = {bb.x_min, bb.x_max, bb.x_min, bb.x_min, bb.x_max}, .y = {bb.y_min, bb.y_min, NAN, bb.y_max, bb.y_max},
+                     .colour = io::Rgb{60, 60, 60}, .line_width = 3});
+    io::Circles obstacles{.label = "obstacles (map of episode 1)", .colour = io::Rgb{200, 40, 30}};
+    for (const auto& o : world.obstacles) obstacles.x.push_back(o.centre.x()), obstacles.y.push_back(o.centre.y()), obstacles.radius.push_back(o.radius);
+    plot.add_circles(std::move(obstacles));
+    plot.add_series({.label = "success line", .x = {p.success_x, p.success_x}, .y = {-12, 12}, .colour = io::Rgb{230, 180, 0}});
     // Only episode 0 flies this map; later episodes use other maps, so draw episode 0 boldly and the rest thin.
+    io::Series first{.label = "episode 1 (this map)", .colour = io::Rgb{20, 60, 220}, .line_width = 2};
+    io::Series others{.label = "other episodes (other maps)", .colour = io::Rgb{150, 170, 230}, .line_width = 1};
+    io::Series start{.label = "start", .colour = io::Rgb{0, 160, 0}, .line_width = 0, .marker_size = 4};
+    io::Series crash{.label = "crash", .colour = io::Rgb{0, 0, 0}, .line_width = 0, .marker_size = 4};
     for (std::size_t k = 0; k < eps.size(); ++k) {
-        const auto& path_k = eps[k].path;
-        const std::array<std::uint8_t, 3> col = k == 0 ? std::array<std::uint8_t, 3>{20, 60, 220} : std::array<std::uint8_t, 3>{150, 170, 230};
-        for (std::size_t i = 1; i < path_k.size(); ++i)
-            c.line(X(path_k[i - 1][0]), Y(path_k[i - 1][1]), X(path_k[i][0]), Y(path_k[i][1]), col, k == 0 ? 2 : 1);
-        if (!path_k.empty()) {
-            c.disc(X(path_k.front()[0]), Y(path_k.front()[1]), 4, {0, 160, 0});
-            if (eps[k].collision) c.disc(X(path_k.back()[0]), Y(path_k.back()[1]), 4, {0, 0, 0});
-        }
+        io::Series& s = k == 0 ? first : others;
+        for (const auto& q : eps[k].path) s.x.push_back(q[0]), s.y.push_back(q[1]);
+        s.x.push_back(NAN), s.y.push_back(NAN);
+        if (eps[k].path.empty()) continue;
+        start.x.push_back(eps[k].path.front()[0]), start.y.push_back(eps[k].path.front()[1]);
+        if (eps[k].collision) crash.x.push_back(eps[k].path.back()[0]), crash.y.push_back(eps[k].path.back()[1]);
     }
-    c.disc(X(env.episode().goal.x()), Y(env.episode().goal.y()), 5, {230, 140, 0});
-    io::write_png(path, c.img);
+    if (eps.size() > 1) plot.add_series(std::move(others));
+    plot.add_series(std::move(first));
+    plot.add_series(std::move(start));
+    if (!crash.x.empty()) plot.add_series(std::move(crash));
+    plot.add_series({.label = "goal", .x = {env.episode().goal.x()}, .y = {env.episode().goal.y()}, .colour = io::Rgb{230, 140, 0},
+                     .line_width = 0, .marker_size = 6});
+    plot.write_png(std::filesystem::path(path).replace_extension(".png"), 1400, 700);  // about the map's aspect with the legend beside it
+    plot.write_svg(std::filesystem::path(path).replace_extension(".svg"), 1050, 525);
 }
 
 // What one seed produced. `finished`: trained to cfg.steps and evaluated; otherwise it stopped at its
@@ -316,27 +320,18 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
     };
     if (agent->steps() == 0) evaluate();
     const auto t0 = std::chrono::steady_clock::now();
-    const std::uint64_t start_steps = agent->steps();
     double last_return = NAN, last_aux = NAN;
     std::uint64_t next_eval = (agent->steps() / cfg.eval_every + 1) * cfg.eval_every;
     std::uint64_t rollouts = 0;
-    double next_print = 0;
+    Progress bar(stdout, cfg.steps, {.quiet = !cfg.progress}, agent->steps());
     while (agent->steps() < cfg.steps) {
         agent->rollout([&](std::uint64_t steps) {
-            if (!cfg.progress) return;
-            const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            if (secs < next_print) return;
-            next_print = secs + 0.5;
-            const double rate = double(steps - start_steps) / std::max(secs, 1e-9);
-            const double eta = double(cfg.steps - std::min(cfg.steps, steps)) / std::max(rate, 1e-9);
-            const int width = 30, filled = int(width * double(steps) / double(cfg.steps));
-            char bar[256], ret[32], aux[32];
-            std::snprintf(ret, sizeof ret, std::isfinite(last_return) ? "%7.2f" : "      -", last_return);  // no episode ended yet
+            if (!bar.due()) return;
+            char extra[96], ret[32], aux[32];
+            std::snprintf(ret, sizeof ret, std::isfinite(last_return) ? "%.2f" : "-", last_return);  // no episode ended yet
             std::snprintf(aux, sizeof aux, std::isfinite(last_aux) ? "%.4f" : "-", last_aux);
-            std::snprintf(bar, sizeof bar, "\r[%-*s] %8llu/%llu  %6.1f steps/s  episode reward %s  aux loss %s  ETA %5.0f s ", width,
-                          std::string(std::size_t(std::clamp(filled, 0, width)), '#').c_str(), (unsigned long long)steps,
-                          (unsigned long long)cfg.steps, rate, ret, aux, eta);
-            print(bar);
+            std::snprintf(extra, sizeof extra, "episode reward %s  aux loss %s", ret, aux);
+            bar.show(steps, extra);
         });
         agent->update();
         ++rollouts;
@@ -353,7 +348,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
         log_lines.push_back(j.dump());
         if (agent->steps() >= next_eval || agent->steps() >= cfg.steps) {
             const auto s = evaluate();
-            if (cfg.progress) print("\n");
+            bar.interrupt();
             char line[200];
             std::snprintf(line, sizeof line, "seed %llu: eval at %llu steps: reward %.2f +- %.2f, progress %.1f%% +- %.1f%%, success %.0f%%\n",
                           (unsigned long long)seed, (unsigned long long)agent->steps(), s.reward, s.reward_sd, 100 * s.progress,
@@ -440,6 +435,7 @@ Json run(const RunConfig& cfg, Printer&& print)
     }
     plot_progress({curve}, double(cfg.steps), fs::path(cfg.out) / "progress.png");
     plot_top_view<Env>(p, cfg.eval_seed, results.front().final_episodes, fs::path(cfg.out) / "top_view.png");
+    plot_training(cfg.out, cfg.seeds);
     const Summary fin = summarize(all_final);
     char row[512];
     std::snprintf(row, sizeof row, "| %s | %.1f ± %.1f | %.1f%% ± %.1f%% | %.1f%% |", cfg.label().c_str(), fin.reward, fin.reward_sd,
@@ -463,8 +459,9 @@ Json run(const RunConfig& cfg, Printer&& print)
         }
         masked = results.front().masked;
     }
-    md += "\nFigures: progress.png (evaluation mission progress against steps, mean ± std over seeds), top_view.png (final evaluation "
-          "trajectories; bold: the first evaluation map, whose obstacles are drawn).\n";
+    md += "\nFigures (each also as .svg): progress.png (evaluation mission progress against steps, mean ± std over seeds), top_view.png "
+          "(final evaluation trajectories; bold: the first evaluation map, whose obstacles are drawn), reward.png and aux_loss.png "
+          "(training episode reward and auxiliary loss per seed).\n";
     Json seeds = Json::array();
     for (std::size_t i = 0; i < results.size(); ++i) {
         Json c = Json::array();
@@ -478,7 +475,7 @@ Json run(const RunConfig& cfg, Printer&& print)
                    {"curve", {{"steps", curve.steps}, {"progress_mean", curve.mean}, {"progress_std", curve.sd}}}};
     io::write_file_atomic(fs::path(cfg.out) / "report.json", report.dump(2) + "\n");
     io::write_file_atomic(fs::path(cfg.out) / "report.md", md);
-    print("final: " + std::string(row) + "\nwrote " + cfg.out + "/{report.json, report.md, progress.png, top_view.png, seed_*/log.jsonl, seed_*/checkpoint.bin}\n");
+    print("final: " + std::string(row) + "\nwrote " + cfg.out + "/{report.json, report.md, progress.png, top_view.png, reward.png, aux_loss.png (and .svg), seed_*/log.jsonl, seed_*/checkpoint.bin}\n");
     return report;
 }
 

@@ -8,8 +8,10 @@
 // checkpoint (delete results/pipeline to start afresh). The thesis scale is examples/train_navigation.
 //   pipeline                              embedded default configuration
 //   pipeline --steps=40000 --seeds=[1,2]  overrides;  pipeline --config my.json
+#include "cli.hpp"
 #include "nav_run.hpp"
 
+#include "parallax/io/image_grid.hpp"
 #include "parallax/nets/cnn_encoder_decoder.hpp"
 #include "parallax/rl/feature_extractor.hpp"
 
@@ -24,6 +26,13 @@ constexpr const char* embedded_config = R"({
   "agent": {"n_envs": 4, "ppo": {"n_steps": 256, "batch_size": 64, "n_epochs": 10}}
 })";
 
+constexpr const char* about =
+    "the main job: the thesis's navigation experiment at a small embedded scale. Renders the indoor world,\n"
+    "trains PPO with the CNN (Encoder-Decoder) view-synthesis auxiliary task (CPU preset, 4 envs, 6k steps),\n"
+    "evaluates on fixed maps (also with features masked) and writes <out>/{report.json, report.md, progress.png,\n"
+    "top_view.png, stereo.png, reward.png, aux_loss.png (each figure also .svg), seed_N/log.jsonl, seed_N/checkpoint.bin}.\n"
+    "A re-run resumes from the checkpoint; other setups and the thesis scale: train_navigation.";
+
 using Env = sim::IndoorNavEnv;
 using Extractor = rl::AuxFeatureExtractor<CnnEncoderDecoderCpu<Env::image_shape>, rl::AuxTask::view_synthesis>;
 
@@ -36,23 +45,29 @@ void write_stereo(const nav_run::RunConfig& cfg)
     Env env(p);
     env.reset(Rng(cfg.eval_seed).split(0));
     const std::size_t s = Env::image_size;
-    io::Image8 img{3 * s, s, 3, std::vector<std::uint8_t>(3 * s * s * 3)};
+    io::Image8 left{s, s, 3, std::vector<std::uint8_t>(s * s * 3)}, right = left, depth{s, s, 1, std::vector<std::uint8_t>(s * s)};
     for (std::size_t y = 0; y < s; ++y)
-        for (std::size_t x = 0; x < s; ++x)
+        for (std::size_t x = 0; x < s; ++x) {
             for (std::size_t k = 0; k < 3; ++k) {
-                img.at(y, x, k) = env.left_frame().pixel(int(x), int(y))[k];
-                img.at(y, s + x, k) = env.right_frame().pixel(int(x), int(y))[k];
-                const float d = env.left_frame().depth_at(int(x), int(y));
-                img.at(y, 2 * s + x, k) = std::uint8_t(255.f * (1.f - std::min(d / 30.f, 1.f)));
+                left.at(y, x, k) = env.left_frame().pixel(int(x), int(y))[k];
+                right.at(y, x, k) = env.right_frame().pixel(int(x), int(y))[k];
             }
+            const float d = env.left_frame().depth_at(int(x), int(y));
+            depth.at(y, x, 0) = std::uint8_t(255.f * (1.f - std::min(d / 30.f, 1.f)));
+        }
+    io::ImageGrid grid{.title = "Rendered stereo pair, first evaluation map (" + std::to_string(s) + "x" + std::to_string(s) + " px, shown 4x)",
+                       .columns = 3, .scale = 4};
+    grid.add(left, "left camera").add(right, "right camera").add(depth, "left depth (white: near, black: 30 m or more)");
     std::filesystem::create_directories(cfg.out);
-    io::write_png(std::filesystem::path(cfg.out) / "stereo.png", img);
+    grid.write_png(std::filesystem::path(cfg.out) / "stereo.png");
+    grid.write_svg(std::filesystem::path(cfg.out) / "stereo.svg");
 }
 
 int main(int argc, char** argv)
 try {
     auto cfg = io::config_from_string<nav_run::RunConfig>(embedded_config);
-    io::apply_command_line(cfg, argc, argv);
+    const auto args = cli::parse(cfg, argc, argv, {"pipeline", about, "pipeline --steps=12288 --out=results/pipeline_long"});
+    if (args.quiet) cfg.progress = false;
     PARALLAX_ASSERT(cfg.extractor == "view_synthesis" && cfg.architecture == "cnn_ed" && cfg.preset == "cpu" && cfg.terrain == "indoor"
                         && cfg.resolution == 64,
                     "pipeline: runs the CNN (Encoder-Decoder) view-synthesis setup, CPU preset, 64x64 indoor; other setups: train_navigation");

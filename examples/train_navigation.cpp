@@ -10,6 +10,7 @@
 // Compiled setups: every extractor on the CNN (Encoder-Decoder) and view synthesis on all four nets
 // at the CPU preset, 64x64 indoor; view synthesis with the CNN (Encoder-Decoder) outdoors, at 32x32
 // and at the paper preset. Build with -DPARALLAX_NAV_ALL=1 for every combination (long compile).
+#include "cli.hpp"
 #include "nav_run.hpp"
 
 #include "parallax/nets/cnn_encoder_decoder.hpp"
@@ -109,7 +110,15 @@ bool dispatch(const nav_run::RunConfig& cfg)
 int main(int argc, char** argv)
 try {
     auto cfg = io::config_from_string<nav_run::RunConfig>(embedded_config);
-    io::apply_command_line(cfg, argc, argv);
+    const auto args = cli::parse(cfg, argc, argv,
+                                 {"train_navigation",
+                                  "PPO drone navigation with an auxiliary-task feature extractor (thesis §IV). Trains one setup\n"
+                                  "(extractor, architecture, preset, rig, resolution, terrain) for several seeds, evaluating every\n"
+                                  "eval_every steps on fixed maps; writes <out>/report.{json,md}, progress.png, top_view.png, reward.png,\n"
+                                  "aux_loss.png (each also .svg) and per seed log.jsonl and checkpoint.bin (a re-run resumes).",
+                                  "train_navigation --extractor=autoencoder --steps=20000 --out=results/ae\n"
+                                  "train_navigation --steps=1000000 --seeds=[1,2,3,4] --agent.n_envs=1 --agent.ppo.n_steps=2048"});
+    if (args.quiet) cfg.progress = false;
     if (!dispatch(cfg)) {
         std::fprintf(stderr, "train_navigation: the setup '%s' is not compiled into this build; rebuild with -DPARALLAX_NAV_ALL=1 "
                              "(see the header comment for the default set)\n", cfg.label().c_str());
