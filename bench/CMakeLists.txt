@@ -24,3 +24,15 @@ endif()
 if(PARALLAX_OPENCV_FOUND AND TARGET sgm_bench)
     target_link_libraries(sgm_bench PRIVATE PkgConfig::PARALLAX_OPENCV)
 endif()
+
+# Each bench answers --help with its usage (exit 0).
+if(PARALLAX_BUILD_TESTS)
+    find_package(Python3 COMPONENTS Interpreter QUIET)
+    if(Python3_Interpreter_FOUND)
+        foreach(src ${PARALLAX_BENCH_SOURCES})
+            get_filename_component(name ${src} NAME_WE)
+            add_test(NAME help_${name} COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/help/run.py bench $<TARGET_FILE:${name}>
+                WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+        endforeach()
+    endif()
+endif()

@@ -1,6 +1,6 @@
 // bench/bench.hpp: the tiny timer every parallax bench uses (cf. xsimd's pico_bench).
 //
-// `median_seconds(runs, f)` runs f once to warm caches, then `runs` times, and returns the median
+// `help(argc, argv, text)` answers --help. `median_seconds(runs, f)` runs f once to warm caches, then `runs` times, and returns the median
 // wall time. `machine()` names the CPU and compiler so every printed table says where it was made.
 //   double s = bench::median_seconds(7, [&] { kernel(); });
 #pragma once
@@ -8,12 +8,25 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
 namespace bench {
+
+// `--help` or `-h` anywhere: prints what the bench measures and its usage, and exits 0. The benches
+// take positional arguments, so this is all the option parsing they share.
+inline void help(int argc, char** argv, const char* text)
+{
+    for (int i = 1; i < argc; ++i)
+        if (std::string_view(argv[i]) == "--help" || std::string_view(argv[i]) == "-h") {
+            std::fputs(text, stdout);
+            std::exit(0);
+        }
+}
 
 template <class F>
 double median_seconds(int runs, F&& f)

@@ -12,3 +12,15 @@ if(PARALLAX_BUILD_TESTS)
     add_test(NAME reproduce_navigation_resume
              COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_reproduce_navigation.sh ${CMAKE_BINARY_DIR})
 endif()
+
+# Each example answers --help (exit 0, its options with defaults) and refuses a mistyped option.
+if(PARALLAX_BUILD_TESTS)
+    find_package(Python3 COMPONENTS Interpreter QUIET)
+    if(Python3_Interpreter_FOUND)
+        foreach(src ${PARALLAX_EXAMPLE_SOURCES})
+            get_filename_component(name ${src} NAME_WE)
+            add_test(NAME help_${name} COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/help/run.py example $<TARGET_FILE:${name}>
+                WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+        endforeach()
+    endif()
+endif()

@@ -13,6 +13,8 @@
 // net (--net swin_unet | swin_ed | cnn_unet | cnn_ed, paper presets at the thesis's Eigen size:
 // 96x320 padded by 32 zeros each side to 96x384, direction 0); any function from the left RGB image to
 // a predicted right image in [0, 1] can be a row (see `Predictor`).
+#include "cli.hpp"
+
 #include "parallax/io/atomic_file.hpp"
 #include "parallax/io/checkpoint.hpp"
 #include "parallax/nets/cnn_encoder_decoder.hpp"
@@ -29,7 +31,6 @@
 
 #include <cstdio>
 #include <functional>
-#include <map>
 #include <string>
 #include <vector>
 
@@ -79,23 +80,41 @@ struct Row {
     DepthErrorMean mean;
 };
 
-std::map<std::string, std::string> parse(int argc, char** argv)
-{
-    std::map<std::string, std::string> a{{"split", ""}, {"limit", "0"}, {"num-disparities", "64"}, {"merge", "as_is"},
-                                         {"match-width", "0"}, {"match-height", "0"}, {"threads", "0"}, {"crop", ""}};
-    for (int i = 1; i + 1 < argc; i += 2) a[std::string(argv[i]).substr(2)] = argv[i + 1];
-    return a;
-}
+// The options; the hyphenated names are the ones the thesis scripts used. Empty strings: not given.
+struct EvalConfig {
+    std::string kitti, stereo;      // exactly one: a KITTI raw root or a parallax stereo folder
+    std::string split;              // KITTI: "eigen" (default) or a split file; stereo folder: "test" (default)
+    std::size_t limit = 0;          // first N images only (0: all)
+    int num_disparities = 64;
+    std::size_t match_width = 0, match_height = 0;  // match at this size (0: the image's)
+    std::string merge = "as_is";    // as_is | reprojected (the two-way merge, SPEC §3.2)
+    std::string crop;               // eigen | garg | none (default: eigen for KITTI, none otherwise)
+    std::string checkpoint, net = "swin_unet";  // a trained view-synthesis net as a second row
+    std::string json, md;           // report files
+    std::size_t threads = 0;        // 0: every core
+    template <class V>
+    void fields(V& v)
+    {
+        v("kitti", kitti), v("stereo", stereo), v("split", split), v("limit", limit), v("num-disparities", num_disparities);
+        v("match-width", match_width), v("match-height", match_height), v("merge", merge), v("crop", crop);
+        v("checkpoint", checkpoint), v("net", net), v("json", json), v("md", md), v("threads", threads);
+    }
+};
 
 }  // namespace
 
 int main(int argc, char** argv)
 {
-    auto args = parse(argc, argv);
-    if (!args.count("kitti") && !args.count("stereo")) {
-        std::fprintf(stderr, "usage: eval_depth (--kitti ROOT [--split eigen|FILE] | --stereo ROOT [--split test]) [--limit N]\n"
-                             "       [--num-disparities 64] [--match-width W --match-height H] [--merge as_is|reprojected]\n"
-                             "       [--crop eigen|garg|none] [--checkpoint FILE [--net swin_unet|swin_ed|cnn_unet|cnn_ed]] [--json OUT] [--md OUT] [--threads N]\n");
+    EvalConfig cfg;
+    cli::parse(cfg, argc, argv,
+               {"eval_depth",
+                "Table II of the thesis: depth from stereo matching (SGM, both directions merged) on the real pair and,\n"
+                "with --checkpoint, on a view-synthesis net's predicted right view, scored against ground truth\n"
+                "(Velodyne for KITTI, rendered depth for a stereo folder) with the Eigen et al. errors.",
+                "eval_depth --kitti /data/kitti_raw --split eigen --json table2.json --md table2.md\n"
+                "eval_depth --stereo runs/sim_stereo --split test --num-disparities 32"});
+    if (cfg.kitti.empty() == cfg.stereo.empty()) {
+        std::fprintf(stderr, "eval_depth: give exactly one of --kitti ROOT and --stereo ROOT (eval_depth --help lists the options)\n");
         return 2;
     }
     try {
@@ -104,54 +123,57 @@ int main(int argc, char** argv)
         std::unique_ptr<KittiRaw> kitti;
         std::unique_ptr<StereoFolder> folder;
         std::vector<std::size_t> ids;
-        if (args.count("kitti")) {
-            const std::string split = args["split"].empty() ? "eigen" : args["split"];
-            kitti = std::make_unique<KittiRaw>(args["kitti"], split == "eigen" ? eigen_test_split() : read_split_file(split));
+        if (!cfg.kitti.empty()) {
+            const std::string split = cfg.split.empty() ? "eigen" : cfg.split;
+            kitti = std::make_unique<KittiRaw>(cfg.kitti, split == "eigen" ? eigen_test_split() : read_split_file(split));
             count = kitti->size();
             load = [&](std::size_t i) {
                 auto s = kitti->load(i);
                 return Sample{std::move(s.left), std::move(s.right), std::move(s.depth), s.fx, s.baseline};
             };
         } else {
-            folder = std::make_unique<StereoFolder>(args["stereo"]);
-            ids = folder->indices(args["split"].empty() ? "test" : args["split"]);
+            folder = std::make_unique<StereoFolder>(cfg.stereo);
+            ids = folder->indices(cfg.split.empty() ? "test" : cfg.split);
             count = ids.size();
             load = [&](std::size_t i) {
                 auto s = folder->load(ids[i]);
                 return Sample{std::move(s.left), std::move(s.right), std::move(s.depth), folder->fx(), s.info.baseline};
             };
         }
-        if (const std::size_t limit = std::stoul(args["limit"]); limit && limit < count) count = limit;
+        if (cfg.limit && cfg.limit < count) count = cfg.limit;
 
         StereoDepthOptions opt;
-        opt.sgm.num_disparities = std::stoi(args["num-disparities"]);
-        opt.match_width = std::stoul(args["match-width"]);
-        opt.match_height = std::stoul(args["match-height"]);
-        opt.merge = args["merge"] == "reprojected" ? TwoWayMerge::reprojected : TwoWayMerge::as_is;
+        opt.sgm.num_disparities = cfg.num_disparities;
+        opt.match_width = cfg.match_width;
+        opt.match_height = cfg.match_height;
+        if (cfg.merge != "as_is" && cfg.merge != "reprojected") {
+            std::fprintf(stderr, "eval_depth: --merge must be as_is or reprojected, not '%s'\n", cfg.merge.c_str());
+            return 2;
+        }
+        opt.merge = cfg.merge == "reprojected" ? TwoWayMerge::reprojected : TwoWayMerge::as_is;
         StereoDepth stereo(opt);
         // The Eigen crop is KITTI's; rendered stereo folders are scored on the whole frame.
-        if (args["crop"].empty()) args["crop"] = args.count("kitti") ? "eigen" : "none";
+        if (cfg.crop.empty()) cfg.crop = !cfg.kitti.empty() ? "eigen" : "none";
         DepthEvalOptions eval;
-        eval.crop = args["crop"] == "eigen" ? DepthCrop::eigen : args["crop"] == "garg" ? DepthCrop::garg : DepthCrop::none;
-        const std::size_t threads = std::stoul(args["threads"]);
-        ThreadPool pool(threads ? threads : default_thread_count());
+        eval.crop = cfg.crop == "eigen" ? DepthCrop::eigen : cfg.crop == "garg" ? DepthCrop::garg : DepthCrop::none;
+        ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
 
         // Predictors by row name; the real right view is the reference row of Table II.
         std::vector<std::pair<Row, Predictor>> rows;
         rows.push_back({{"Stereo matching on the real pair", {}}, nullptr});
-        if (args.count("checkpoint")) {
+        if (!cfg.checkpoint.empty()) {
             using Kitti = Shape<96, 384, 3>;
-            const std::string net = args.count("net") ? args["net"] : "swin_unet";
-            Predictor p = net == "swin_unet" ? net_predictor<SwinUNetPaper<Kitti>>(args["checkpoint"], 32, pool)
-                        : net == "swin_ed"   ? net_predictor<SwinEncoderDecoderPaper<Kitti>>(args["checkpoint"], 32, pool)
-                        : net == "cnn_unet"  ? net_predictor<CnnUNetPaper<Kitti>>(args["checkpoint"], 32, pool)
-                        : net == "cnn_ed"    ? net_predictor<CnnEncoderDecoderPaper<Kitti>>(args["checkpoint"], 32, pool)
+            const std::string& net = cfg.net;
+            Predictor p = net == "swin_unet" ? net_predictor<SwinUNetPaper<Kitti>>(cfg.checkpoint, 32, pool)
+                        : net == "swin_ed"   ? net_predictor<SwinEncoderDecoderPaper<Kitti>>(cfg.checkpoint, 32, pool)
+                        : net == "cnn_unet"  ? net_predictor<CnnUNetPaper<Kitti>>(cfg.checkpoint, 32, pool)
+                        : net == "cnn_ed"    ? net_predictor<CnnEncoderDecoderPaper<Kitti>>(cfg.checkpoint, 32, pool)
                                              : Predictor{};
             if (!p) {
                 std::fprintf(stderr, "eval_depth: --net must be swin_unet, swin_ed, cnn_unet or cnn_ed\n");
                 return 2;
             }
-            rows.push_back({{net + " (" + args["checkpoint"] + ")", {}}, p});
+            rows.push_back({{net + " (" + cfg.checkpoint + ")", {}}, p});
         }
         for (std::size_t i = 0; i < count; ++i) {
             const Sample s = load(i);
@@ -173,7 +195,7 @@ int main(int argc, char** argv)
         }
 
         nlohmann::json report = {{"table", "II"}, {"images", count}, {"num_disparities", opt.sgm.num_disparities},
-                                 {"merge", args["merge"]}, {"crop", args["crop"]}, {"max_depth", 80}, {"median_scaling", false},
+                                 {"merge", cfg.merge}, {"crop", cfg.crop}, {"max_depth", 80}, {"median_scaling", false},
                                  {"rows", nlohmann::json::array()}};
         std::string md = "| Method | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | images |\n|---|---|---|---|---|---|---|---|---|\n";
         for (const auto& [row, predict] : rows) {
@@ -186,13 +208,13 @@ int main(int argc, char** argv)
             md += line;
         }
         std::printf("%s", md.c_str());
-        if (args.count("json")) {
-            io::AtomicFile f(args["json"]);
+        if (!cfg.json.empty()) {
+            io::AtomicFile f(cfg.json);
             f.stream() << report.dump(2) << "\n";
             f.commit();
         }
-        if (args.count("md")) {
-            io::AtomicFile f(args["md"]);
+        if (!cfg.md.empty()) {
+            io::AtomicFile f(cfg.md);
             f.stream() << md;
             f.commit();
         }

@@ -14,6 +14,7 @@
 //   reproduce_navigation --study=masked          (after extractors: Tables IV and VIII from its checkpoints' results)
 //   reproduce_navigation --study=rigs --shard=0/2    (Table IX / Fig. 12; the other half with --shard=1/2)
 //   reproduce_navigation --study=outdoor --resolution=64    (Fig. 11)
+#include "cli.hpp"
 #include "nav_run.hpp"
 
 #include "parallax/nets/cnn_encoder_decoder.hpp"
@@ -413,14 +414,12 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
 int main(int argc, char** argv)
 try {
     StudyConfig cfg;
-    const auto cl = io::apply_command_line(cfg, argc, argv);
-    if (cl.help) {
-        std::printf("reproduce_navigation: the thesis's navigation studies (extractors, masked, rigs, outdoor) as resumable, shardable grids of runs.\n"
-                    "Options (--key=value, defaults shown as JSON):\n%s\n"
-                    "Example: reproduce_navigation --study=extractors --resolution=32 --steps=300000 --time-budget=3600\n",
-                    io::to_json(cfg).dump(2).c_str());
-        return 0;
-    }
+    if (cli::parse(cfg, argc, argv,
+                   {"reproduce_navigation",
+                    "the thesis's navigation studies (extractors, masked, rigs, outdoor) as resumable, shardable grids of runs.",
+                    "reproduce_navigation --study=extractors --resolution=32 --steps=300000 --time_budget=3600"})
+            .quiet)
+        cfg.progress = false;
     unsigned shard = 0, shards = 1;
     PARALLAX_ASSERT(std::sscanf(cfg.shard.c_str(), "%u/%u", &shard, &shards) == 2 && shards > 0 && shard < shards,
                     "reproduce_navigation: --shard must be i/n with 0 <= i < n");

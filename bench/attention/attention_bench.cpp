@@ -130,6 +130,7 @@ Row run(const char* name, std::size_t batch, ThreadPool& pool, int runs, std::st
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "attention_bench: shifted-window attention (qkv, attention, proj) at every stage shape of the Swin nets, forward and forward+backward, for a naive loop, parallax and PyTorch, in GFLOP/s.\nusage: attention_bench [threads] [runs]\n");
     const std::size_t threads = argc > 1 ? std::stoul(argv[1]) : 1;
     const int runs = argc > 2 ? std::stoi(argv[2]) : 5;
     use_cpu_clock = threads == 1;

@@ -32,8 +32,9 @@ void row(const char* name, double t_fast, double t_ref, double bytes)
 }
 }  // namespace
 
-int main()
+int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "kernels_bench: the xsimd kernels of core/kernels.hpp against their scalar references, float32 (1M elements, LayerNorm rows of Swin stage 0).\nusage: kernels_bench            (no arguments)\n");
     bench::print_machine("kernels: xsimd fast path vs scalar reference, float32, 1 thread (layers: 1 and 2 threads)");
     std::printf("# fast path uses xsimd for float: %s (arch %s)\n", k::uses_simd<float> ? "yes" : "NO",
 #if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)

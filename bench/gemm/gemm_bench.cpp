@@ -77,6 +77,7 @@ double seconds_per_call(Clock clock, int runs, double min_seconds, F&& f)
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "gemm_bench: parallax::gemm against Eigen's GEBP and OpenBLAS sgemm, in GFLOP/s, 1 and 2 threads.\nusage: gemm_bench [runs] [name filter]\n       bash bench/gemm/run.sh   (both OpenBLAS kernel choices)\n");
     const int runs = argc > 1 ? std::max(1, std::atoi(argv[1])) : 7;
     const char* filter = argc > 2 ? argv[2] : "";
     bench::print_machine("gemm: C(MxN) = op(A) op(B), float32, row-major; N = no transpose, T = transposed");

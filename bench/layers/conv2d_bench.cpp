@@ -172,6 +172,7 @@ bool run(const char* name, std::size_t batch, int runs, std::vector<Row>& rows, 
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "conv2d_bench: the CNN U-Net's 3x3 convs at 64x64, paper and CPU presets, batch 8, forward and forward+backward, for a naive loop, parallax::Conv2d and PyTorch, in GFLOP/s.\nusage: conv2d_bench [runs]\n");
     const int runs = argc > 1 ? std::atoi(argv[1]) : 5;
     bench::print_machine("conv2d: 3x3, stride 1, padding 1, bias, float32, NHWC, batch 8 (CNN U-Net encoder at 64x64)");
     std::vector<Row> rows;

@@ -129,6 +129,7 @@ Row run(const std::string& name, std::vector<std::size_t> sizes, ThreadPool* poo
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "adamw_bench: AdamW.step() (xsimd kernel over the pool) against the scalar reference and PyTorch's torch.optim.AdamW, on parameter sets shaped like the nets we train.\nusage: adamw_bench [threads] [runs]\n");
     const std::size_t threads = argc > 1 ? std::stoul(argv[1]) : 1;
     const int runs = argc > 2 ? std::stoi(argv[2]) : 7;
     bench::print_machine("optim: AdamW.step(), float32, lr 1e-3, wd 0.05");

@@ -64,6 +64,7 @@ double median(std::vector<double> v)
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "ppo_pendulum_bench: training time and environment steps until PPO's deterministic policy scores at least -200 on Pendulum-v1, median over seeds. Any PpoConfig field, n_envs and eval_every can be overridden as key=value.\nusage: ppo_pendulum_bench [seeds=5] [max_steps=400000] [key=value ...]\n");
     std::size_t seeds = 5, max_steps = 400'000, n_envs = 8, eval_every = 1;
     rl::PpoConfig cfg;
     cfg.n_steps = 256;

@@ -54,6 +54,7 @@ void render_pair(const render::World& w, const render::StereoRig& rig, int i, re
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "render_bench: stereo pairs per second for both worlds at 64x64 and 224x224, on one core and on all cores, against the scalar raster path.\nusage: render_bench [threads] [frames]\n");
     const std::size_t threads = argc > 1 ? std::size_t(std::atoi(argv[1])) : default_thread_count();
     const int frames = argc > 2 ? std::atoi(argv[2]) : 400;
     bench::print_machine("render: stereo pairs per second");

@@ -121,12 +121,9 @@ void at_resolution(const Args& a, std::size_t threads)
 
 int main(int argc, char** argv)
 {
-    if (argc > 1 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
-        std::printf("nav_step_bench [threads=0 (all)] [resolutions=32,64] [n_envs=4] [n_steps=128] [rollouts=2] [paper=0]\n"
-                    "Environment steps/s of the navigation training loop per extractor, sync vs async auxiliary schedule, with its breakdown.\n"
-                    "  nav_step_bench 2 32 4 128 2\n");
-        return 0;
-    }
+    bench::help(argc, argv, "nav_step_bench: environment steps/s of the navigation training loop per extractor, sync vs async auxiliary schedule, with its breakdown.\n"
+                            "usage: nav_step_bench [threads=0 (all)] [resolutions=32,64] [n_envs=4] [n_steps=128] [rollouts=2] [paper=0]\n"
+                            "       nav_step_bench 2 32 4 128 2\n");
     Args a;
     if (argc > 1) a.threads = std::stoul(argv[1]);
     if (argc > 2) a.resolutions = argv[2];

@@ -120,6 +120,7 @@ double median_cpu_seconds(int runs, F&& f)
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "multirotor_bench: quadrotor dynamics sub-steps per second, on one core and on the pool, against an Eigen transcription of Flightmare's Quadrotor::run.\nusage: multirotor_bench [threads] [runs]\n");
     const std::size_t threads = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : default_thread_count();
     const int runs = argc > 2 ? std::atoi(argv[2]) : 7;
     bench::print_machine("sim dynamics: sub-steps per second (rate controller + motors + RK4, dt 2.5 ms, double)");

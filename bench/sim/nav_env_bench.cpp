@@ -44,6 +44,7 @@ IndoorNavEnv::Action policy(Rng& r) { return {r.uniform(0.5f, 3.f), r.uniform(-1
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "nav_env_bench: full navigation-environment steps per second, one env on one core and a VecEnv on the pool, against the two 64x64 renders alone.\nusage: nav_env_bench [threads] [runs]\n");
     const std::size_t threads = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : default_thread_count();
     const int runs = argc > 2 ? std::atoi(argv[2]) : 5;
     bench::print_machine("sim NavEnv: environment steps per second (10 Hz step, 64x64 stereo render)");

@@ -86,6 +86,7 @@ void opencv_disparity(cv::StereoSGBM& m, const SyntheticStereo& p, Image<float>&
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "sgm_bench: parallax::vision::StereoSgm against OpenCV's StereoSGBM on synthetic pairs with exact disparity and on rendered stereo folders, time and accuracy.\nusage: sgm_bench [threads] [stereo folder ...]\n       bash bench/stereo/run.sh\n");
     const std::size_t threads = argc > 1 ? std::size_t(std::atoi(argv[1])) : default_thread_count();
     bench::print_machine("StereoSgm vs OpenCV StereoSGBM (synthetic and rendered pairs with ground-truth disparity)");
     std::printf("# threads: %zu for both\n", threads);

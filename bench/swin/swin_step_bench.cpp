@@ -292,6 +292,7 @@ Result run(const char* name, std::size_t batch, ThreadPool& pool, int runs)
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "swin_step_bench: one training step of the Swin nets at 64x64, batch 8, CPU preset, broken down per component, against PyTorch 1.13.\nusage: swin_step_bench [threads] [runs]\n");
     const std::size_t threads = argc > 1 ? std::stoul(argv[1]) : 1;
     const int runs = argc > 2 ? std::stoi(argv[2]) : 5;
     use_cpu_clock = threads == 1;

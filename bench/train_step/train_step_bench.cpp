@@ -112,6 +112,7 @@ std::string load_average()
 
 int main(int argc, char** argv)
 {
+    bench::help(argc, argv, "train_step_bench: one view-synthesis training step and inference for the four nets at 64x64 and 128x384, CPU and paper presets, parallax against PyTorch 1.13 CPU.\nusage: train_step_bench                     (1 and 2 threads, every net)\n       train_step_bench 1 64x64            (threads, and a filter on the row names)\n");
     const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();  // popen runs sh: resolve now
     if (argc == 8 && std::string(argv[1]) == "--one") {
         const std::string res = argv[4];
