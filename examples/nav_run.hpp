@@ -373,6 +373,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
         write_log();
         if (out_of_time && agent->steps() < cfg.steps) {
             res.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            bar.interrupt();
             print("seed " + std::to_string(seed) + ": time budget spent at step " + std::to_string(agent->steps()) +
                   "; checkpointed, a re-run with the same --out resumes\n");
             return res;
