@@ -3,14 +3,14 @@
 // A study is a grid of (setup, seed) runs; each run is examples/nav_run.hpp's run_seed in
 // <out>/runs/<setup>/seed_<n>/ (checkpoint, log, result.json), so runs are shared between studies
 // (the masked study reads the extractors study's runs; the rigs study reuses its 0.48 m row), a
-// --time-budget stops cleanly after a checkpoint, a re-run with the same --out resumes every
+// --time_budget stops cleanly after a checkpoint, a re-run with the same --out resumes every
 // unfinished run exactly, and --shard=i/n takes every n-th run from the i-th (the grid's order is
 // fixed: seeds outermost, so an interrupted study has every setup at its first seeds). After each
 // run, <out>/<study>.md and .json are rewritten from every result present (also a --report-only run
 // after shards were copied together): mean +- std over the pooled final episodes of all finished
 // seeds (the thesis pools 4 seeds x 10 episodes), the thesis's figure beside ours, the scale, and
 // the evaluation curves as a figure.
-//   reproduce_navigation --study=extractors --resolution=32 --seeds=[1,2,3,4] --steps=300000 --time-budget=3600
+//   reproduce_navigation --study=extractors --resolution=32 --seeds=[1,2,3,4] --steps=300000 --time_budget=3600
 //   reproduce_navigation --study=masked          (after extractors: Tables IV and VIII from its checkpoints' results)
 //   reproduce_navigation --study=rigs --shard=0/2    (Table IX / Fig. 12; the other half with --shard=1/2)
 //   reproduce_navigation --study=outdoor --resolution=64    (Fig. 11)
