@@ -18,6 +18,7 @@
 #include "cli.hpp"
 #include "nav_run.hpp"
 
+#include "parallax/io/image_grid.hpp"
 #include "parallax/nets/cnn_encoder_decoder.hpp"
 #include "parallax/rl/feature_extractor.hpp"
 #include "parallax/rl/ground_truth_depth.hpp"
@@ -64,21 +65,22 @@ void write_stereo(const nav_run::RunConfig& cfg, const std::filesystem::path& ou
     Env env(p);
     env.reset(Rng(cfg.eval_seed).split(0));
     const std::size_t s = Env::image_size;
-    io::Image8 img{3 * s, s, 3, std::vector<std::uint8_t>(3 * s * s * 3)};
+    io::Image8 left{s, s, 3, std::vector<std::uint8_t>(s * s * 3)}, right = left, depth{s, s, 1, std::vector<std::uint8_t>(s * s)};
     for (std::size_t y = 0; y < s; ++y)
-        for (std::size_t x = 0; x < s; ++x)
+        for (std::size_t x = 0; x < s; ++x) {
             for (std::size_t k = 0; k < 3; ++k) {
-                img.at(y, x, k) = env.left_frame().pixel(int(x), int(y))[k];
-                img.at(y, s + x, k) = env.right_frame().pixel(int(x), int(y))[k];
-                const float d = env.left_frame().depth_at(int(x), int(y));
-                img.at(y, 2 * s + x, k) = std::uint8_t(255.f * (1.f - std::min(d / 30.f, 1.f)));
+                left.at(y, x, k) = env.left_frame().pixel(int(x), int(y))[k];
+                right.at(y, x, k) = env.right_frame().pixel(int(x), int(y))[k];
             }
-    io::Image8 big{img.width * 8, img.height * 8, 3, std::vector<std::uint8_t>(img.width * img.height * 64 * 3)};
-    for (std::size_t y = 0; y < big.height; ++y)
-        for (std::size_t x = 0; x < big.width; ++x)
-            for (std::size_t k = 0; k < 3; ++k) big.at(y, x, k) = img.at(y / 8, x / 8, k);
+            const float d = env.left_frame().depth_at(int(x), int(y));
+            depth.at(y, x, 0) = std::uint8_t(255.f * (1.f - std::min(d / 30.f, 1.f)));
+        }
+    io::ImageGrid grid{.title = "Rendered stereo pair, first evaluation map (" + std::to_string(s) + "x" + std::to_string(s) + " px, shown 8x)",
+                       .columns = 3, .scale = 8};
+    grid.add(left, "left camera").add(right, "right camera").add(depth, "left depth (white: near, black: 30 m or more)");
     std::filesystem::create_directories(out);
-    io::write_png(out / "stereo.png", big);
+    grid.write_png(out / "stereo.png");
+    grid.write_svg(out / "stereo.svg");
 }
 
 int main(int argc, char** argv)
