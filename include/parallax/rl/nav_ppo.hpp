@@ -278,11 +278,7 @@ public:
         else s = ppo_update(net_, params_, *opt_, buffer_, cfg_.ppo, shuffle, batches, pool_, IdentityFeatures{});
         ++counters_[1];
         stats_.updates = counters_[1];
-        stats_.policy_loss = s.policy_loss;
-        stats_.value_loss = s.value_loss;
-        stats_.approx_kl = s.approx_kl;
-        stats_.clip_fraction = s.clip_fraction;
-        stats_.grad_norm = s.grad_norm;
+        record_update(stats_, s);
         stats_.entropy = net_.entropy();
         const auto t1 = std::chrono::steady_clock::now();
         stats_.times.ppo += std::chrono::duration<double>(t1 - t0).count();

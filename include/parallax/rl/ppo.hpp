@@ -222,11 +222,7 @@ public:
     {
         const PpoUpdateStats s = ppo_update(net_, params_, opt_, buffer_, cfg_, rng_.split(2).split(stats_.updates),
                                             rng_.split(5).split(stats_.updates), pool_, IdentityFeatures{});
-        stats_.policy_loss = s.policy_loss;
-        stats_.value_loss = s.value_loss;
-        stats_.approx_kl = s.approx_kl;
-        stats_.clip_fraction = s.clip_fraction;
-        stats_.grad_norm = s.grad_norm;
+        record_update(stats_, s);
         stats_.entropy = net_.entropy();
     }
 

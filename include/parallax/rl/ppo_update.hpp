@@ -34,6 +34,17 @@ struct PpoUpdateStats {
     std::size_t minibatches = 0;
 };
 
+// Copies the update's means into an agent's statistics (PpoStats, NavStats: the same five fields).
+template <class Stats>
+void record_update(Stats& stats, const PpoUpdateStats& s) noexcept
+{
+    stats.policy_loss = s.policy_loss;
+    stats.value_loss = s.value_loss;
+    stats.approx_kl = s.approx_kl;
+    stats.clip_fraction = s.clip_fraction;
+    stats.grad_norm = s.grad_norm;
+}
+
 struct IdentityFeatures {
     template <class X>
     void forward(const std::size_t*, std::size_t, X&, Context&) {}
