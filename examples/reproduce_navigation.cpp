@@ -332,8 +332,8 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
               "|---|---|---|---|---|---|\n";
     } else {
         md += "Image features masked (Table IV): every image feature replaced by a uniform draw within its observed range.\n\n"
-              "| setup | seeds finished | unmasked: reward \\| progress \\| success | image features masked: reward \\| progress \\| success |\n"
-              "|---|---|---|---|\n";
+              "| setup | seeds finished | reward | mission progress | success rate | masked: reward | masked: mission progress | masked: "
+              "success rate |\n|---|---|---|---|---|---|---|---|\n";
     }
     for (const auto& r : rows) {
         std::vector<rl::NavEpisode> eps;
@@ -379,7 +379,8 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
                                                           "23.4 ± 16.1 | 63.7 % ± 25.9 % | 27.5 %", "21.3 ± 17.4 | 59.1 % ± 24.7 % | 25.0 %",
                                                           "27.5 ± 14.7 | 71.9 % ± 16.9 % | 32.5 %"};
                 std::string t8 = "\nNavigation features masked, view synthesis (Table VIII; the thesis at 64x64, 1M steps):\n\n"
-                                 "| masked feature | reward \\| progress \\| success | thesis |\n|---|---|---|\n";
+                                 "| masked feature | reward | mission progress | success rate | thesis: reward \\| progress \\| success |\n"
+                                 "|---|---|---|---|---|\n";
                 t8 += "| none | " + cells + " | 21.5 ± 15.2 \\| 59.7 % ± 28.3 % \\| 25 % |\n";
                 for (std::size_t i = 0; i < 7; ++i) {
                     std::string th = thesis[i];
