@@ -340,7 +340,7 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
         for (const auto& f : r.finished) eps.insert(eps.end(), f.final_episodes.begin(), f.final_episodes.end());
         const nav_run::Summary s = nav_run::summarize(eps);
         const std::string done = std::to_string(r.finished.size()) + " of " + std::to_string(c.seeds.size()) +
-                                 (r.seeds_started > r.finished.size() ? " (+" + std::to_string(r.seeds_started - r.finished.size()) + " running)" : "");
+                                 (r.seeds_started > r.finished.size() ? " (+" + std::to_string(r.seeds_started - r.finished.size()) + " unfinished)" : "");
         Json jr = {{"setup", r.setup.name}, {"key", r.setup.key()}, {"seeds_finished", r.finished.size()}, {"seeds_started", r.seeds_started},
                    {"final", nav_run::to_json(s)}, {"thesis", r.setup.thesis}, {"train_seconds", r.seconds},
                    {"curve", {{"steps", r.curve.steps}, {"progress_mean", r.curve.mean}, {"progress_std", r.curve.sd}}}};
