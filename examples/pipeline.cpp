@@ -44,11 +44,11 @@ struct PipelineConfig {
 constexpr const char* embedded_config = R"({
   "out": "results/pipeline",
   "ceiling": {"extractor": "ground_truth_depth", "resolution": 32, "steps": 81920, "seeds": [1], "eval_every": 10240,
-              "eval_episodes": 5, "final_episodes": 10, "checkpoint_every": 2, "out": "results/pipeline/ground_truth_depth",
+              "eval_episodes": 5, "final_episodes": 10, "checkpoint_every": 2,
               "agent": {"n_envs": 4, "ppo": {"n_steps": 512}}},
   "view_synthesis": {"extractor": "view_synthesis", "architecture": "cnn_ed", "preset": "cpu", "resolution": 32, "steps": 6144,
                      "seeds": [1], "eval_every": 2048, "eval_episodes": 5, "final_episodes": 10, "checkpoint_every": 1,
-                     "out": "results/pipeline/view_synthesis", "agent": {"n_envs": 4, "ppo": {"n_steps": 256}}}
+                     "agent": {"n_envs": 4, "ppo": {"n_steps": 256}}}
 })";
 
 using Env = sim::NavEnv<sim::Terrain::indoor, 32>;
@@ -93,6 +93,9 @@ try {
                                   "too small to learn; writes results/pipeline/report.md",
                                   "pipeline --ceiling.steps=200000 --view_synthesis.steps=20000"});
     if (args.quiet) cfg.ceiling.progress = cfg.view_synthesis.progress = false;
+    // Each agent's folder lives in --out unless its own out was given.
+    if (cfg.ceiling.out == nav_run::RunConfig{}.out) cfg.ceiling.out = (std::filesystem::path(cfg.out) / "ground_truth_depth").string();
+    if (cfg.view_synthesis.out == nav_run::RunConfig{}.out) cfg.view_synthesis.out = (std::filesystem::path(cfg.out) / "view_synthesis").string();
     cfg.ceiling.validate();
     cfg.view_synthesis.validate();
     PARALLAX_ASSERT(cfg.ceiling.extractor == "ground_truth_depth" && cfg.view_synthesis.extractor == "view_synthesis" &&

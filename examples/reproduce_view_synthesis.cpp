@@ -12,6 +12,8 @@
 // uninterrupted run's. Writes <out>/<study>.md, <out>/<study>.json and <out>/figures/<study>_*.png.
 //   make_stereo_dataset --size=64 --train=5000 --test=1000 --out=/tmp/stereo64
 //   reproduce_view_synthesis --study=architectures --data=/tmp/stereo64 --epochs=8 --out=results/view_synthesis
+#include "cli.hpp"
+
 #include "parallax/io/atomic_file.hpp"
 #include "parallax/io/json_config.hpp"
 #include "parallax/io/png.hpp"
@@ -594,15 +596,12 @@ std::string thesis_text(const StudyConfig& cfg, const Setup& s, double baseline,
 int main(int argc, char** argv)
 try {
     const auto session_start = Clock::now();
-    // --time-budget and --time_budget alike: the config's keys are snake_case.
-    std::vector<std::string> args(argv, argv + argc);
-    for (auto& a : args)
-        if (a.rfind("--", 0) == 0)
-            for (std::size_t i = 2; i < a.size() && a[i] != '='; ++i) a[i] = a[i] == '-' ? '_' : a[i];
-    std::vector<const char*> av;
-    for (const auto& a : args) av.push_back(a.c_str());
-    StudyConfig cfg;
-    if (io::apply_command_line(cfg, int(av.size()), av.data()).help) return std::printf("%s\n", io::to_json(cfg).dump(2).c_str()), 0;
+    StudyConfig cfg;  // (cli.hpp: --help, --quiet; a '-' in a key reads as '_', so --time-budget works)
+    cli::parse(cfg, argc, argv,
+               {"reproduce_view_synthesis",
+                "the thesis's view-synthesis tables (architectures: Table III; augmentation: Table VI; loss: Table VII; depth: Table II's "
+                "protocol) with copy / median-shift / true-warp reference rows; resumable; writes <out>/<study>.{md,json} and figures",
+                "reproduce_view_synthesis --study=architectures --data=/tmp/stereo64 --pairs=[1000,200] --epochs=4 --time-budget=3600"});
     if (cfg.pairs.size() != 2) throw io::Error("format", "command line", "--pairs is [train, test], e.g. --pairs=[5000,1000]");
     ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
 

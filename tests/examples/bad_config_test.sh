@@ -22,10 +22,10 @@ expect_refusal() {
         echo "ok: $prog $*: ${out##*] }"
     fi
 }
-expect_refusal p1 pipeline --eval_every=0
-expect_refusal p2 pipeline --seeds=[]
-expect_refusal p3 pipeline --seeds=[1,1]
-expect_refusal p4 pipeline --agent.n_envs=0
+expect_refusal p1 pipeline --ceiling.eval_every=0
+expect_refusal p2 pipeline --ceiling.seeds=[]
+expect_refusal p3 pipeline --view_synthesis.seeds=[1,1]
+expect_refusal p4 pipeline --view_synthesis.agent.n_envs=0
 expect_refusal n1 train_navigation --eval_every=0
 expect_refusal n2 train_navigation --seeds=[]
 expect_refusal n3 train_navigation --steps=0
@@ -40,12 +40,13 @@ expect_refusal r1 render_scene --size=0
 # A checkpoint the config cannot resume: the run fails, and config.json and stereo.png stay as they were.
 if [[ -x "$bin/pipeline" ]]; then
     out="$tmp/resume"
-    mkdir -p "$out/seed_1"
-    echo '{"written": "by an earlier run"}' > "$out/config.json"
-    printf 'not a checkpoint' > "$out/seed_1/checkpoint.bin"
+    mkdir -p "$out/ground_truth_depth/seed_1"  # the pipeline's first agent
+    echo '{"written": "by an earlier run"}' > "$out/ground_truth_depth/config.json"
+    printf 'not a checkpoint' > "$out/ground_truth_depth/seed_1/checkpoint.bin"
     msg="$("$bin/pipeline" --out="$out" 2>&1)"
     rc=$?
-    if [[ $rc -ne 1 || "$(cat "$out/config.json")" != '{"written": "by an earlier run"}' || -e "$out/stereo.png" || "$msg" != *checkpoint.bin* ]]; then
+    if [[ $rc -ne 1 || "$(cat "$out/ground_truth_depth/config.json")" != '{"written": "by an earlier run"}' || -e "$out/stereo.png" ||
+          -e "$out/view_synthesis" || "$msg" != *checkpoint.bin* ]]; then
         echo "FAIL: pipeline with an unusable checkpoint (exit $rc): $msg; $(ls "$out")"
         fails=$((fails + 1))
     else
