@@ -28,7 +28,7 @@
 
 // GCC 12.2 reports its own AVX-512 intrinsics' `__Y = __Y` idiom as uninitialised (GCC PR 105593,
 // fixed in GCC 13) once xsimd inlines them. PARALLAX_XSIMD_WARNINGS_OFF ... PARALLAX_XSIMD_WARNINGS_ON
-// bracket xsimd's include (core/detail/xsimd.hpp) and our xsimd kernels, so the false positive is
+// bracket xsimd's include (core/detail/simd_include.hpp) and our xsimd kernels, so the false positive is
 // silenced there and nowhere else.
 #if defined(__GNUC__) && !defined(__clang__)
 #define PARALLAX_XSIMD_WARNINGS_OFF                                                                   \

@@ -13,7 +13,7 @@
 #pragma once
 
 #include "parallax/config.hpp"
-#include "parallax/core/detail/xsimd.hpp"
+#include "parallax/core/detail/simd_include.hpp"
 #include "parallax/core/thread_pool.hpp"
 
 #include <Eigen/Core>

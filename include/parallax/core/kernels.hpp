@@ -10,7 +10,7 @@
 #pragma once
 
 #include "parallax/config.hpp"
-#include "parallax/core/detail/xsimd.hpp"
+#include "parallax/core/detail/simd_include.hpp"
 #include "parallax/core/thread_pool.hpp"
 
 

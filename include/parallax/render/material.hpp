@@ -9,7 +9,7 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <xsimd/xsimd.hpp>
+#include "parallax/core/detail/simd_include.hpp"
 
 #include <cmath>
 #include <cstddef>

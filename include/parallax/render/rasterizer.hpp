@@ -19,7 +19,7 @@
 #include "parallax/render/target.hpp"
 
 #include <Eigen/Core>
-#include <xsimd/xsimd.hpp>
+#include "parallax/core/detail/simd_include.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -10,7 +10,7 @@
 
 #include "parallax/config.hpp"
 
-#include <xsimd/xsimd.hpp>
+#include "parallax/core/detail/simd_include.hpp"
 
 #include <cmath>
 #include <cstddef>

@@ -9,7 +9,7 @@
 
 #include "parallax/config.hpp"
 
-#include <xsimd/xsimd.hpp>
+#include "parallax/core/detail/simd_include.hpp"
 
 #include <algorithm>
 #include <array>
