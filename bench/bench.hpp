@@ -2,8 +2,12 @@
 //
 // `help(argc, argv, text)` answers --help. `median_seconds(runs, f)` runs f once to warm caches, then `runs` times, and returns the median
 // wall time. `machine()` names the CPU and compiler so every printed table says where it was made.
+// `peak_gflops(threads)` measures the FP32 FMA peak of the compiled ISA, so a compute bench can print
+// its GFLOP/s as "% of peak" (bench/core/peak_bench.cpp prints it alone).
 //   double s = bench::median_seconds(7, [&] { kernel(); });
 #pragma once
+
+#include "parallax/core/detail/simd_include.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -97,6 +101,41 @@ inline std::string load_average()
     std::ifstream f("/proc/loadavg");
     std::string l;
     return f >> l ? l : std::string("unknown");
+}
+
+// FP32 FMA peak, measured: every thread runs a register-only loop of independent FMA chains (enough
+// chains to cover the FMA latency on two pipes: 4 cycles x 2 pipes needs 8; 12 fit AVX2's 16 and
+// AVX-512's 32 registers), and the GFLOP/s of the slowest-finishing thread's wall time is the figure.
+// It is what the silicon does at the clock it runs at now (turbo, load), the bar "% of peak" means.
+namespace detail {
+template <class B>
+[[gnu::noinline]] inline float fma_chains(std::size_t iters, float seed)
+{
+    constexpr int chains = 12;
+    B acc[chains];
+    for (int c = 0; c < chains; ++c) acc[c] = B(seed + 0.001f * float(c));
+    const B mul(0.9999999f), add(1e-7f);
+    for (std::size_t i = 0; i < iters; ++i)
+        for (int c = 0; c < chains; ++c) acc[c] = xsimd::fma(acc[c], mul, add);
+    B sum = acc[0];
+    for (int c = 1; c < chains; ++c) sum += acc[c];
+    return xsimd::hadd(sum);
+}
+}  // namespace detail
+
+inline double peak_gflops(unsigned threads = 1)
+{
+    using B = xsimd::batch<float>;
+    constexpr std::size_t iters = std::size_t(1) << 24;
+    const double flops = 2.0 * 12 * double(B::size) * double(iters) * threads;
+    std::vector<float> sink(threads);
+    const double s = median_seconds(5, [&] {
+        std::vector<std::thread> pool;
+        for (unsigned t = 0; t < threads; ++t) pool.emplace_back([&, t] { sink[t] = detail::fma_chains<B>(iters, 1.0f + float(t)); });
+        for (auto& th : pool) th.join();
+    });
+    if (sink[0] == 12345.0f) std::puts("");  // keeps the loops' results alive
+    return flops / s * 1e-9;
 }
 
 inline void print_machine(const char* what)

@@ -9,6 +9,9 @@
 // thread (async), ppo = the update's epochs, other = bookkeeping), plus the trainer's busy time.
 // The reference in the same run: the synchronous schedule (Decision 19, the loop as it was) beside
 // the asynchronous one (Decision 21); and the environments alone under random actions.
+// The roofline beside it: the auxiliary step's arithmetic (the CNN's 3x3 convolutions, counted from its
+// shapes, forward + both backward products) against the FMA peak measured in the same run
+// (bench::peak_gflops), and the trainer's achieved GFLOP/s as a share of one thread's peak.
 //   nav_step_bench [threads=0] [resolution=32,64] [n_envs=4] [n_steps=128] [rollouts=2] [paper=0]
 #include "bench.hpp"
 
@@ -29,6 +32,31 @@
 using namespace parallax;
 using rl::AuxTask;
 
+// FLOPs of one training step of CnnEncoderDecoder<Shape<Size, Size, 3>, Base> on `batch` images: every
+// 3x3 convolution (encoder ConvBlocks, decoder UpConv + Small_conv ConvBlocks) counts 2 * MACs forward,
+// and twice that backward (input and weight gradients), less the first layer's unneeded input gradient;
+// the 1x1 head, BatchNorm, ReLU, pools and AdamW are under 2 % and left out.
+double cnn_ed_train_flops(std::size_t size, std::size_t base, std::size_t batch)
+{
+    double fwd = 0, first = 0;
+    std::size_t h = size, c_in = 3;
+    for (std::size_t k = 0; k < 5; ++k) {
+        const std::size_t c = base << k;
+        if (k > 0) h /= 2;
+        const double macs = double(h * h) * 9 * double(c_in * c + c * c);
+        if (k == 0) first = double(h * h) * 9 * double(c_in * c);
+        fwd += macs;
+        c_in = c;
+    }
+    for (std::size_t k = 4; k-- > 0;) {
+        const std::size_t c = base << k;
+        h *= 2;
+        fwd += double(h * h) * 9 * double(c_in * c + 2 * c * c);
+        c_in = c;
+    }
+    return 2 * (3 * fwd - first) * double(batch);
+}
+
 struct Args {
     std::size_t threads = 0, n_envs = 4, n_steps = 128, rollouts = 2;
     std::string resolutions = "32,64";
@@ -36,7 +64,8 @@ struct Args {
 };
 
 template <class Env, class Extractor>
-void time_setup(const char* name, const char* preset, const char* schedule, const Args& a, std::size_t threads, double env_only)
+void time_setup(const char* name, const char* preset, const char* schedule, const Args& a, std::size_t threads, double env_only,
+                double peak1)
 {
     rl::NavPpoConfig cfg;
     cfg.n_envs = a.n_envs;
@@ -65,17 +94,23 @@ void time_setup(const char* name, const char* preset, const char* schedule, cons
     const double sps = double(a.rollouts * a.n_steps * a.n_envs) / s;
     const double tot = sum.total() > 0 ? sum.total() : 1;
     auto pct = [&](double x) { return 100 * x / tot; };
-    std::printf("| %2zu | %-17s | %-5s | %-5s | %5zu | %8.1f | %7.1f h | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %6.2f | %5.1f |\n",
+    char aux_rate[32] = "-";
+    if constexpr (rl::NavPpo<Env, Extractor>::auxiliary) {
+        const double aux_steps = double(a.rollouts * a.n_steps * a.n_envs) / double(cfg.aux.every);
+        const double g = aux_steps * cnn_ed_train_flops(Env::image_size, Extractor::net_type::base, cfg.aux.batch) / sum.aux_busy * 1e-9;
+        std::snprintf(aux_rate, sizeof aux_rate, "%.0f (%.0f %%)", g, 100 * g / peak1);
+    }
+    std::printf("| %2zu | %-17s | %-5s | %-5s | %5zu | %8.1f | %7.1f h | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %6.2f | %5.1f | %s |\n",
                 Env::image_size, name, preset, schedule, Extractor::feature_size, sps, 1e6 / sps / 3600, pct(sum.env), pct(sum.encode),
-                pct(sum.policy), pct(sum.aux), pct(sum.aux_wait), pct(sum.ppo), pct(sum.bookkeeping), sum.aux_busy / s, env_only / sps);
+                pct(sum.policy), pct(sum.aux), pct(sum.aux_wait), pct(sum.ppo), pct(sum.bookkeeping), sum.aux_busy / s, env_only / sps, aux_rate);
     std::fflush(stdout);
 }
 
 template <class Env, class Extractor>
-void both_schedules(const char* name, const char* preset, const Args& a, std::size_t threads, double env_only)
+void both_schedules(const char* name, const char* preset, const Args& a, std::size_t threads, double env_only, double peak1)
 {
-    time_setup<Env, Extractor>(name, preset, "sync", a, threads, env_only);
-    time_setup<Env, Extractor>(name, preset, "async", a, threads, env_only);
+    time_setup<Env, Extractor>(name, preset, "sync", a, threads, env_only, peak1);
+    time_setup<Env, Extractor>(name, preset, "async", a, threads, env_only, peak1);
 }
 
 template <class Env>
@@ -100,23 +135,33 @@ double env_only_rate(const Args& a, ThreadPool& pool)
 }
 
 template <std::size_t Size>
-void at_resolution(const Args& a, std::size_t threads)
+void at_resolution(const Args& a, std::size_t threads, double peak1, double peak_all)
 {
     using Env = sim::NavEnv<sim::Terrain::indoor, Size>;
     using Img = typename Env::image_shape;
     ThreadPool pool(threads);
     const double env_only = env_only_rate<Env>(a, pool);
     std::printf("\n%zux%zu indoor: environments alone (render left+right, dynamics, random actions): %.0f steps/s\n\n", Size, Size, env_only);
+    const rl::AuxTrainerConfig aux;
+    const double per_env_step = cnn_ed_train_flops(Size, 16, aux.batch) / double(aux.every);
+    std::printf("roofline (cpu preset): one auxiliary step (batch %zu) is %.2f GFLOP, %.0f MFLOP per environment step at every = %zu; "
+                "at the measured peak (%.0f GFLOP/s on 1 thread, %.0f on %zu) the loop cannot pass %.0f steps/s (1 thread) or "
+                "%.0f (all threads), even with the auxiliary step at 100 %% of peak and the rest of the loop free\n\n",
+                aux.batch, cnn_ed_train_flops(Size, 16, aux.batch) * 1e-9, per_env_step * 1e-6, aux.every, peak1, peak_all, threads,
+                peak1 * 1e9 / per_env_step, peak_all * 1e9 / per_env_step);
     std::printf("| px | extractor | preset | schedule | features | steps/s | 1M steps | env %% | encode %% | policy %% | aux %% | wait %% | ppo %% | "
-                "other %% | aux busy / wall | env-only / loop |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+                "other %% | aux busy / wall | env-only / loop | aux GFLOP/s (%% of 1-thread peak) |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     using Net = CnnEncoderDecoder<Img, 16>;
-    time_setup<Env, rl::GroundTruthDepth<Img>>("ground_truth_depth", "-", "sync", a, threads, env_only);
-    time_setup<Env, rl::CnnFeatureEncoder<Img, 16>>("none (end-to-end)", "cpu", "sync", a, threads, env_only);
-    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::autoencoder>>("autoencoder", "cpu", a, threads, env_only);
-    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::view_synthesis>>("view_synthesis", "cpu", a, threads, env_only);
-    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::depth_output>>("depth_output", "cpu", a, threads, env_only);
-    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::depth_bottleneck>>("depth_bottleneck", "cpu", a, threads, env_only);
-    if (a.paper) both_schedules<Env, rl::AuxFeatureExtractor<CnnEncoderDecoder<Img, 56>, AuxTask::view_synthesis>>("view_synthesis", "paper", a, threads, env_only);
+    time_setup<Env, rl::GroundTruthDepth<Img>>("ground_truth_depth", "-", "sync", a, threads, env_only, peak1);
+    time_setup<Env, rl::CnnFeatureEncoder<Img, 16>>("none (end-to-end)", "cpu", "sync", a, threads, env_only, peak1);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::autoencoder>>("autoencoder", "cpu", a, threads, env_only, peak1);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::view_synthesis>>("view_synthesis", "cpu", a, threads, env_only, peak1);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::depth_output>>("depth_output", "cpu", a, threads, env_only, peak1);
+    both_schedules<Env, rl::AuxFeatureExtractor<Net, AuxTask::depth_bottleneck>>("depth_bottleneck", "cpu", a, threads, env_only, peak1);
+    if (a.paper)
+        both_schedules<Env, rl::AuxFeatureExtractor<CnnEncoderDecoder<Img, 56>, AuxTask::view_synthesis>>("view_synthesis", "paper", a, threads,
+                                                                                                          env_only, peak1);
 }
 
 int main(int argc, char** argv)
@@ -136,7 +181,8 @@ int main(int argc, char** argv)
     std::printf("# %zu threads (async: the auxiliary trainer 1 of them), %zu envs x %zu steps per rollout, minibatch 64, 10 epochs, "
                 "%zu timed rollouts after one warm-up; CNN (Encoder-Decoder) nets, indoor; load %s\n",
                 threads, a.n_envs, a.n_steps, a.rollouts, bench::load_average().c_str());
-    if (a.resolutions.find("32") != std::string::npos) at_resolution<32>(a, threads);
-    if (a.resolutions.find("64") != std::string::npos) at_resolution<64>(a, threads);
+    const double peak1 = bench::peak_gflops(1), peak_all = bench::peak_gflops(unsigned(threads));
+    if (a.resolutions.find("32") != std::string::npos) at_resolution<32>(a, threads, peak1, peak_all);
+    if (a.resolutions.find("64") != std::string::npos) at_resolution<64>(a, threads, peak1, peak_all);
     return 0;
 }
