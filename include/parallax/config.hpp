@@ -40,6 +40,29 @@
 #define PARALLAX_XSIMD_WARNINGS_ON
 #endif
 
+// stb (Debian's libstb-dev) is compiled into every TU that reads or writes PNGs or draws text, as
+// private static implementations (io/png.hpp, io/detail/font.hpp); its C code is not -Wall -Wextra
+// clean, so its includes are bracketed by this pair, and the warnings stay on for our code.
+#if defined(__GNUC__) || defined(__clang__)
+#define PARALLAX_STB_WARNINGS_OFF                                      \
+    _Pragma("GCC diagnostic push")                                     \
+    _Pragma("GCC diagnostic ignored \"-Wunused-function\"")            \
+    _Pragma("GCC diagnostic ignored \"-Wsign-compare\"")               \
+    _Pragma("GCC diagnostic ignored \"-Wmissing-field-initializers\"") \
+    _Pragma("GCC diagnostic ignored \"-Wimplicit-fallthrough\"")       \
+    _Pragma("GCC diagnostic ignored \"-Wunused-parameter\"")           \
+    _Pragma("GCC diagnostic ignored \"-Wunused-but-set-variable\"")    \
+    _Pragma("GCC diagnostic ignored \"-Wcast-qual\"")                  \
+    _Pragma("GCC diagnostic ignored \"-Wold-style-cast\"")             \
+    _Pragma("GCC diagnostic ignored \"-Wdouble-promotion\"")           \
+    _Pragma("GCC diagnostic ignored \"-Wconversion\"")                 \
+    _Pragma("GCC diagnostic ignored \"-Wshadow\"")
+#define PARALLAX_STB_WARNINGS_ON _Pragma("GCC diagnostic pop")
+#else
+#define PARALLAX_STB_WARNINGS_OFF
+#define PARALLAX_STB_WARNINGS_ON
+#endif
+
 namespace parallax {
 
 inline constexpr int version_major = PARALLAX_VERSION_MAJOR;

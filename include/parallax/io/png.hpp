@@ -8,6 +8,7 @@
 //   parallax::io::read_png_into("left/000000.png", batch, b);          // sample b of Tensor<Shape<64,64,3>>
 #pragma once
 
+#include "parallax/config.hpp"
 #include "parallax/core/tensor.hpp"
 #include "parallax/io/atomic_file.hpp"
 #include "parallax/io/detail/checksum.hpp"
@@ -28,20 +29,7 @@
 
 // stb as private, per-TU static implementations: any number of TUs may include this header
 // without duplicate symbols. Only the PNG codec, from memory (we read files ourselves).
-#if defined(__GNUC__) || defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wunused-function"
-#pragma GCC diagnostic ignored "-Wsign-compare"
-#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
-#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#pragma GCC diagnostic ignored "-Wunused-but-set-variable"
-#pragma GCC diagnostic ignored "-Wcast-qual"
-#pragma GCC diagnostic ignored "-Wold-style-cast"
-#pragma GCC diagnostic ignored "-Wdouble-promotion"
-#pragma GCC diagnostic ignored "-Wconversion"
-#pragma GCC diagnostic ignored "-Wshadow"
-#endif
+PARALLAX_STB_WARNINGS_OFF
 #if !defined(STBI_INCLUDE_STB_IMAGE_H)
 #define STB_IMAGE_STATIC
 #define STB_IMAGE_IMPLEMENTATION
@@ -66,9 +54,7 @@
 #undef STB_IMAGE_WRITE_IMPLEMENTATION
 #undef STBI_WRITE_NO_STDIO
 #endif
-#if defined(__GNUC__) || defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+PARALLAX_STB_WARNINGS_ON
 
 namespace parallax::io {
 

@@ -6,6 +6,7 @@
 // drawn without text and stderr says so once per process.
 #pragma once
 
+#include "parallax/config.hpp"
 #include "parallax/io/read_file.hpp"
 
 #include <algorithm>
@@ -19,20 +20,7 @@
 #include <vector>
 
 // stb_truetype as a private, per-TU static implementation (as stb_image in io/png.hpp).
-#if defined(__GNUC__) || defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wunused-function"
-#pragma GCC diagnostic ignored "-Wsign-compare"
-#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
-#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#pragma GCC diagnostic ignored "-Wunused-but-set-variable"
-#pragma GCC diagnostic ignored "-Wcast-qual"
-#pragma GCC diagnostic ignored "-Wold-style-cast"
-#pragma GCC diagnostic ignored "-Wdouble-promotion"
-#pragma GCC diagnostic ignored "-Wconversion"
-#pragma GCC diagnostic ignored "-Wshadow"
-#endif
+PARALLAX_STB_WARNINGS_OFF
 #if !defined(__STB_INCLUDE_STB_TRUETYPE_H__)
 #define STBTT_STATIC
 #define STB_TRUETYPE_IMPLEMENTATION
@@ -40,9 +28,7 @@
 #undef STBTT_STATIC
 #undef STB_TRUETYPE_IMPLEMENTATION
 #endif
-#if defined(__GNUC__) || defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+PARALLAX_STB_WARNINGS_ON
 
 namespace parallax::io::detail {
 
