@@ -17,6 +17,7 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <time.h>
 #include <vector>
 
 namespace bench {
@@ -105,8 +106,9 @@ inline std::string load_average()
 
 // FP32 FMA peak, measured: every thread runs a register-only loop of independent FMA chains (enough
 // chains to cover the FMA latency on two pipes: 4 cycles x 2 pipes needs 8; 12 fit AVX2's 16 and
-// AVX-512's 32 registers), and the GFLOP/s of the slowest-finishing thread's wall time is the figure.
-// It is what the silicon does at the clock it runs at now (turbo, load), the bar "% of peak" means.
+// AVX-512's 32 registers) and times itself in its own CPU time, so that another process sharing the
+// core (a loaded machine) does not halve the figure; the peak is the sum of the threads' rates, the
+// best of 5 runs. It is what the silicon does at the clock it runs at now, the bar "% of peak" means.
 namespace detail {
 template <class B>
 [[gnu::noinline]] inline float fma_chains(std::size_t iters, float seed)
@@ -121,21 +123,37 @@ template <class B>
     for (int c = 1; c < chains; ++c) sum += acc[c];
     return xsimd::hadd(sum);
 }
+
+inline double thread_cpu_seconds()
+{
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
 }  // namespace detail
 
 inline double peak_gflops(unsigned threads = 1)
 {
     using B = xsimd::batch<float>;
-    constexpr std::size_t iters = std::size_t(1) << 24;
-    const double flops = 2.0 * 12 * double(B::size) * double(iters) * threads;
-    std::vector<float> sink(threads);
-    const double s = median_seconds(5, [&] {
+    constexpr std::size_t iters = std::size_t(1) << 23;
+    const double flops = 2.0 * 12 * double(B::size) * double(iters);
+    double best = 0;
+    for (int run = 0; run < 5; ++run) {
+        std::vector<double> rate(threads);
         std::vector<std::thread> pool;
-        for (unsigned t = 0; t < threads; ++t) pool.emplace_back([&, t] { sink[t] = detail::fma_chains<B>(iters, 1.0f + float(t)); });
+        for (unsigned t = 0; t < threads; ++t)
+            pool.emplace_back([&, t] {
+                const double a = detail::thread_cpu_seconds();
+                const volatile float keep = detail::fma_chains<B>(iters, 1.0f + float(t));
+                (void)keep;
+                rate[t] = flops / (detail::thread_cpu_seconds() - a) * 1e-9;
+            });
         for (auto& th : pool) th.join();
-    });
-    if (sink[0] == 12345.0f) std::puts("");  // keeps the loops' results alive
-    return flops / s * 1e-9;
+        double sum = 0;
+        for (double r : rate) sum += r;
+        best = std::max(best, sum);
+    }
+    return best;
 }
 
 inline void print_machine(const char* what)

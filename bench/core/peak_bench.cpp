@@ -1,5 +1,5 @@
 // bench/core/peak: the machine's FP32 FMA peak for the compiled ISA (bench::peak_gflops), at 1 thread
-// and at every hardware thread, the bar that the compute benches' "% of peak" refers to.
+// and at every hardware thread (each thread timed in its own CPU time), the bar that the compute benches' "% of peak" refers to.
 #include "bench.hpp"
 
 #include <cstdio>

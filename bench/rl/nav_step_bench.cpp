@@ -32,30 +32,33 @@
 using namespace parallax;
 using rl::AuxTask;
 
-// FLOPs of one training step of CnnEncoderDecoder<Shape<Size, Size, 3>, Base> on `batch` images: every
-// 3x3 convolution (encoder ConvBlocks, decoder UpConv + Small_conv ConvBlocks) counts 2 * MACs forward,
-// and twice that backward (input and weight gradients), less the first layer's unneeded input gradient;
-// the 1x1 head, BatchNorm, ReLU, pools and AdamW are under 2 % and left out.
-double cnn_ed_train_flops(std::size_t size, std::size_t base, std::size_t batch)
-{
-    double fwd = 0, first = 0;
-    std::size_t h = size, c_in = 3;
-    for (std::size_t k = 0; k < 5; ++k) {
-        const std::size_t c = base << k;
-        if (k > 0) h /= 2;
-        const double macs = double(h * h) * 9 * double(c_in * c + c * c);
-        if (k == 0) first = double(h * h) * 9 * double(c_in * c);
-        fwd += macs;
-        c_in = c;
+// The 3x3 convolutions' multiply-adds of one image through the CNN (Encoder-Decoder) of SPEC §1.5,
+// counted from its shapes: the encoder's ConvBlocks, then the decoder's UpConv + Small_conv ConvBlocks
+// (the 1x1 head, BatchNorm, ReLU, pools and AdamW are under 2 % and left out). A training step costs
+// 2 * MACs forward and twice that backward (input and weight gradients), less the first layer's unneeded
+// input gradient.
+struct CnnMacs {
+    double encoder = 0, decoder = 0, first_layer = 0;
+    CnnMacs(std::size_t size, std::size_t base)
+    {
+        auto conv = [](std::size_t side, std::size_t in, std::size_t out) { return double(side * side) * 9 * double(in * out); };
+        first_layer = conv(size, 3, base);
+        std::size_t side = size, in = 3;
+        for (std::size_t k = 0; k < 5; ++k) {  // Conv1..Conv5, a max-pool before each but the first
+            const std::size_t out = base << k;
+            if (k > 0) side /= 2;
+            encoder += conv(side, in, out) + conv(side, out, out);
+            in = out;
+        }
+        for (std::size_t k = 4; k > 0; --k) {  // Up5 + Small_conv5 .. Up2 + Small_conv2
+            const std::size_t out = base << (k - 1);
+            side *= 2;
+            decoder += conv(side, in, out) + 2 * conv(side, out, out);
+            in = out;
+        }
     }
-    for (std::size_t k = 4; k-- > 0;) {
-        const std::size_t c = base << k;
-        h *= 2;
-        fwd += double(h * h) * 9 * double(c_in * c + 2 * c * c);
-        c_in = c;
-    }
-    return 2 * (3 * fwd - first) * double(batch);
-}
+    double train_flops(bool with_decoder) const { return 2 * (3 * (encoder + (with_decoder ? decoder : 0)) - first_layer); }
+};
 
 struct Args {
     std::size_t threads = 0, n_envs = 4, n_steps = 128, rollouts = 2;
@@ -97,7 +100,8 @@ void time_setup(const char* name, const char* preset, const char* schedule, cons
     char aux_rate[32] = "-";
     if constexpr (rl::NavPpo<Env, Extractor>::auxiliary) {
         const double aux_steps = double(a.rollouts * a.n_steps * a.n_envs) / double(cfg.aux.every);
-        const double g = aux_steps * cnn_ed_train_flops(Env::image_size, Extractor::net_type::base, cfg.aux.batch) / sum.aux_busy * 1e-9;
+        const double flops = double(cfg.aux.batch) * CnnMacs(Env::image_size, Extractor::net_type::base).train_flops(true);
+        const double g = aux_steps * flops / sum.aux_busy * 1e-9;
         std::snprintf(aux_rate, sizeof aux_rate, "%.0f (%.0f %%)", g, 100 * g / peak1);
     }
     std::printf("| %2zu | %-17s | %-5s | %-5s | %5zu | %8.1f | %7.1f h | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %4.0f | %6.2f | %5.1f | %s |\n",
@@ -142,13 +146,25 @@ void at_resolution(const Args& a, std::size_t threads, double peak1, double peak
     ThreadPool pool(threads);
     const double env_only = env_only_rate<Env>(a, pool);
     std::printf("\n%zux%zu indoor: environments alone (render left+right, dynamics, random actions): %.0f steps/s\n\n", Size, Size, env_only);
+    // The arithmetic per environment step: the auxiliary step on `batch` images every `every` frames, and
+    // for end-to-end the encoder's forward + backward on every sample of every PPO epoch.
     const rl::AuxTrainerConfig aux;
-    const double per_env_step = cnn_ed_train_flops(Size, 16, aux.batch) / double(aux.every);
-    std::printf("roofline (cpu preset): one auxiliary step (batch %zu) is %.2f GFLOP, %.0f MFLOP per environment step at every = %zu; "
-                "at the measured peak (%.0f GFLOP/s on 1 thread, %.0f on %zu) the loop cannot pass %.0f steps/s (1 thread) or "
-                "%.0f (all threads), even with the auxiliary step at 100 %% of peak and the rest of the loop free\n\n",
-                aux.batch, cnn_ed_train_flops(Size, 16, aux.batch) * 1e-9, per_env_step * 1e-6, aux.every, peak1, peak_all, threads,
-                peak1 * 1e9 / per_env_step, peak_all * 1e9 / per_env_step);
+    const rl::NavPpoConfig nav;
+    const CnnMacs macs(Size, 16);
+    const double aux_per_step = double(aux.batch) * macs.train_flops(true) / double(aux.every);
+    const double e2e_per_step = double(nav.ppo.n_epochs) * macs.train_flops(false);
+    auto ceiling = [&](const char* what, double per_step) {
+        std::printf("roofline, %s: %.0f MFLOP per environment step; at the measured FP32 peak (%.0f GFLOP/s on 1 thread, %.0f on %zu) "
+                    "the loop cannot pass %.0f steps/s on 1 thread or %.0f on %zu, even at 100 %% of peak with the rest of the loop free\n",
+                    what, per_step * 1e-6, peak1, peak_all, threads, peak1 * 1e9 / per_step, peak_all * 1e9 / per_step, threads);
+    };
+    char what[160];
+    std::snprintf(what, sizeof what, "auxiliary step (cpu preset, batch %zu = %.2f GFLOP, every %zu frames)", aux.batch,
+                  double(aux.batch) * macs.train_flops(true) * 1e-9, aux.every);
+    ceiling(what, aux_per_step);
+    std::snprintf(what, sizeof what, "end-to-end (the encoder's forward + backward per sample, %zu PPO epochs)", nav.ppo.n_epochs);
+    ceiling(what, e2e_per_step);
+    std::printf("\n");
     std::printf("| px | extractor | preset | schedule | features | steps/s | 1M steps | env %% | encode %% | policy %% | aux %% | wait %% | ppo %% | "
                 "other %% | aux busy / wall | env-only / loop | aux GFLOP/s (%% of 1-thread peak) |\n"
                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
