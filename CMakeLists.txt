@@ -39,6 +39,23 @@ target_compile_features(parallax INTERFACE cxx_std_20)
 target_compile_definitions(parallax INTERFACE EIGEN_DONT_PARALLELIZE)
 target_link_libraries(parallax INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 
+# dist/ (parallax/dist/mpi.hpp) wraps MPI's C API; a program that includes it links parallax::mpi.
+# Only the C library: MPI_CXX_SKIP_MPICXX keeps Open MPI's deprecated C++ bindings out.
+set(MPI_CXX_SKIP_MPICXX ON)
+find_package(MPI QUIET COMPONENTS CXX)
+option(PARALLAX_WITH_MPI "Provide the parallax::mpi target (dist/) and build its tests" ${MPI_CXX_FOUND})
+if(PARALLAX_WITH_MPI)
+    if(NOT MPI_CXX_FOUND)
+        message(FATAL_ERROR "parallax: PARALLAX_WITH_MPI is ON but no MPI was found; install libopenmpi-dev and openmpi-bin "
+                            "(scripts/install_deps.sh does), or pass -DPARALLAX_WITH_MPI=OFF")
+    endif()
+    add_library(parallax_mpi INTERFACE)
+    add_library(parallax::mpi ALIAS parallax_mpi)
+    target_link_libraries(parallax_mpi INTERFACE parallax MPI::MPI_CXX)
+    configure_file(cmake/parallax-mpi.pc.in ${CMAKE_CURRENT_BINARY_DIR}/parallax-mpi.pc @ONLY)
+    install(FILES ${CMAKE_CURRENT_BINARY_DIR}/parallax-mpi.pc DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
+endif()
+
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS parallax EXPORT parallaxTargets)
@@ -58,7 +75,11 @@ set(PARALLAX_TEST_WARNINGS ${PARALLAX_WARNINGS})
 if(PARALLAX_WERROR)
     list(APPEND PARALLAX_TEST_WARNINGS -Werror)
 endif()
-set(PARALLAX_FAST_FLAGS -O3)
+# The examples', benches' and Python module's optimisation. scripts/test.sh builds them at -O1 without
+# -march=native: there they are compiled to be tested, not timed, and -O3 doubles their compile time
+# (over half of CI's GCC build).
+set(PARALLAX_FAST_OPT -O3 CACHE STRING "Optimisation flag of the examples, benches and Python module")
+set(PARALLAX_FAST_FLAGS ${PARALLAX_FAST_OPT})
 if(PARALLAX_NATIVE)
     list(APPEND PARALLAX_FAST_FLAGS -march=native)
     # GCC 12's avx512fintrin.h initialises its "undefined" vectors from themselves, so every Eigen

@@ -21,6 +21,13 @@ parallax_dep = declare_dependency(
   compile_args: ['-DEIGEN_DONT_PARALLELIZE'])
 meson.override_dependency('parallax', parallax_dep)
 
+# parallax_mpi_dep: parallax and MPI, for programs that include parallax/dist/mpi.hpp (when an MPI is found).
+mpi_dep = dependency('mpi', language: 'cpp', required: false)
+if mpi_dep.found()
+  parallax_mpi_dep = declare_dependency(dependencies: [parallax_dep, mpi_dep])
+  meson.override_dependency('parallax-mpi', parallax_mpi_dep)
+endif
+
 install_subdir('include/parallax', install_dir: get_option('includedir'))
 
 if not meson.is_subproject()

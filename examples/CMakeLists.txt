@@ -6,6 +6,12 @@ foreach(src ${PARALLAX_EXAMPLE_SOURCES})
     target_link_libraries(${name} PRIVATE parallax::parallax)
     target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
 endforeach()
+# The navigation study shards itself over mpirun's ranks when MPI is there (it initialises MPI only
+# when mpirun started it, so the same binary runs alone as before).
+if(TARGET parallax::mpi)
+    target_link_libraries(reproduce_navigation PRIVATE parallax::mpi)
+    target_compile_definitions(reproduce_navigation PRIVATE PARALLAX_EXAMPLES_MPI=1)
+endif()
 
 # The study programs' resume (and the navigation one's shard split), end to end (seconds each), and
 # the programs refusing bad configurations before they write anything (tests/examples/bad_config_test.sh).

@@ -21,8 +21,12 @@
 #include "parallax/rl/cnn_feature_encoder.hpp"
 #include "parallax/rl/feature_extractor.hpp"
 #include "parallax/rl/ground_truth_depth.hpp"
+#if PARALLAX_EXAMPLES_MPI
+#include "parallax/dist/mpi.hpp"
+#endif
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <optional>
 #include <string>
@@ -414,15 +418,50 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
 
 }  // namespace
 
-int main(int argc, char** argv)
-try {
+// Under mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE; MPICH and Slurm PMI_SIZE) every rank is one shard of
+// the grid, and rank 0 gathers the ranks' result.json files (so no shared file system is needed) and
+// writes the report. Started without mpirun, the program never initialises MPI.
+bool launched_by_mpirun() { return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE"); }
+
+#if PARALLAX_EXAMPLES_MPI
+// The result.json of every (setup, seed) run this rank finished, as {"<setup key>/seed_<n>": text}.
+std::string finished_runs(const StudyConfig& c, const std::vector<Setup>& setups)
+{
+    Json j = Json::object();
+    for (const auto& s : setups)
+        for (auto seed : c.seeds) {
+            const auto dir = std::filesystem::path(run_config(c, s).out) / ("seed_" + std::to_string(seed));
+            if (std::filesystem::exists(dir / "result.json")) j[s.key() + "/seed_" + std::to_string(seed)] = io::read_json(dir / "result.json");
+        }
+    return j.dump();
+}
+
+// Rank 0 writes the other ranks' results where its own --out lacks them (a rank's own are on its disk).
+void store_runs(const StudyConfig& c, const std::vector<std::string>& per_rank)
+{
+    for (const auto& text : per_rank) {
+        const Json runs = Json::parse(text);  // named: items() of a temporary would dangle in the loop
+        for (const auto& [key, result] : runs.items()) {
+            const auto path = std::filesystem::path(c.out) / "runs" / key / "result.json";
+            if (std::filesystem::exists(path)) continue;
+            std::filesystem::create_directories(path.parent_path());
+            io::write_file_atomic(path, result.dump(1));
+        }
+    }
+}
+#endif
+
+int study(int argc, char** argv, [[maybe_unused]] bool mpi)
+{
     StudyConfig cfg;
     const auto args = cli::parse(cfg, argc, argv,
                                  {"reproduce_navigation",
                                   "the thesis's navigation studies (extractors: Fig. 9 / Table V; masked: Tables IV and VIII; rigs: Fig. 12 / "
-                                  "Table IX; outdoor: Fig. 11) as resumable, shardable grids of (setup, seed) runs; writes <out>/<study>.{md,json,png}",
+                                  "Table IX; outdoor: Fig. 11) as resumable, shardable grids of (setup, seed) runs; writes <out>/<study>.{md,json,png}.\n"
+                                  "Under mpirun -np N each rank runs every N-th run and rank 0 gathers the results and writes the report.",
                                   "reproduce_navigation --study=extractors --resolution=32 --steps=300000 --time-budget=3600\n"
-                                  "reproduce_navigation --study=rigs --shard=1/2 --out=results/navigation"});
+                                  "reproduce_navigation --study=rigs --shard=1/2 --out=results/navigation\n"
+                                  "mpirun -np 4 reproduce_navigation --study=extractors --threads=1"});
     if (args.quiet) cfg.progress = false;
     unsigned shard = 0, shards = 1;
     PARALLAX_ASSERT(std::sscanf(cfg.shard.c_str(), "%u/%u", &shard, &shards) == 2 && shards > 0 && shard < shards,
@@ -431,30 +470,60 @@ try {
                     "reproduce_navigation: --seeds must be non-empty and --steps, --eval_every, --final_episodes > 0");
     const auto setups = study_setups(cfg);
     PARALLAX_ASSERT(!setups.empty(), "reproduce_navigation: --setups selected none of the study's setups");
+    bool reporter = true;  // the process that writes the report: rank 0 under mpirun
+#if PARALLAX_EXAMPLES_MPI
+    std::optional<dist::Communicator> world;
+    if (mpi) {
+        world.emplace();
+        PARALLAX_ASSERT(world->size() == 1 || shards == 1, "reproduce_navigation: under mpirun every rank is one shard; drop --shard");
+        shard = unsigned(world->rank()), shards = unsigned(world->size());
+        reporter = world->root();
+    }
+#endif
     std::filesystem::create_directories(cfg.out);
     const auto t0 = std::chrono::steady_clock::now();
     std::optional<std::chrono::steady_clock::time_point> deadline;
     if (cfg.time_budget > 0) deadline = t0 + std::chrono::milliseconds(std::int64_t(cfg.time_budget * 1000));
     auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-    if (!cfg.report_only) {
+    auto run_grid = [&] {
         std::size_t unit = 0;
         for (auto seed : cfg.seeds)
             for (const auto& s : setups) {
                 if (unit++ % shards != shard) continue;
                 if (deadline && std::chrono::steady_clock::now() >= *deadline) {
                     print("reproduce_navigation: time budget spent; re-run the same command to resume\n");
-                    write_report(cfg, setups, wall());
-                    return 0;
+                    return;
                 }
                 print("== " + s.name + " (" + s.key() + "), seed " + std::to_string(seed) + "\n");
                 run_unit(run_config(cfg, s), seed, deadline);
-                write_report(cfg, setups, wall());
+                if (reporter) write_report(cfg, setups, wall());
             }
+    };
+    if (!cfg.report_only) run_grid();
+#if PARALLAX_EXAMPLES_MPI
+    if (world && world->size() > 1) {
+        const auto per_rank = world->gather(finished_runs(cfg, setups));
+        if (reporter) store_runs(cfg, per_rank);
     }
+#endif
+    if (!reporter) return 0;
     write_report(cfg, setups, wall());
     print("reproduce_navigation: wrote " + cfg.out + "/" + cfg.study + ".{md,json,png}\n");
     return 0;
-} catch (const std::exception& e) {
-    std::fprintf(stderr, "reproduce_navigation: %s\n", e.what());
-    return 1;
+}
+
+int main(int argc, char** argv)
+{
+#if PARALLAX_EXAMPLES_MPI
+    if (launched_by_mpirun()) {
+        dist::Environment env(argc, argv);
+        return dist::run_ranks(dist::Communicator(), [&] { return study(argc, argv, true); });
+    }
+#endif
+    try {
+        return study(argc, argv, false);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "reproduce_navigation: %s\n", e.what());
+        return 1;
+    }
 }

@@ -1,8 +1,10 @@
 #!/bin/sh
 # examples/reproduce_navigation end to end, on the ground-truth-depth setup (no net, seconds): a study
 # stopped by --time-budget after its first rollout and run again with the same --out, and the same
-# study split into --shard=0/2 and --shard=1/2 then reported with --report-only, must give the report
-# of one uninterrupted run (curves and final evaluations, bit for bit in the JSON).
+# study split into --shard=0/2 and --shard=1/2 then reported with --report-only, and (when the program
+# is built with MPI) the study under mpirun with 2 ranks, each with its own --out so that rank 0 must
+# gather rank 1's results (Open MPI's MPMD form "-np 1 A : -np 1 B"), must give the report of one
+# uninterrupted run (curves and final evaluations, bit for bit in the JSON).
 #   scripts/check_reproduce_navigation.sh BUILD_DIR
 set -eu
 bin="$1/examples/reproduce_navigation"
@@ -18,6 +20,10 @@ grep -q "resumed at step" "$tmp/second.log"
 "$bin" $common --out="$tmp/sharded" --shard=0/2 >/dev/null
 "$bin" $common --out="$tmp/sharded" --shard=1/2 >/dev/null
 "$bin" $common --out="$tmp/sharded" --report_only >/dev/null
+if command -v mpirun >/dev/null 2>&1 && ldd "$bin" | grep -q libmpi; then
+    OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 1 "$bin" $common --out="$tmp/mpi" \
+        : -np 1 "$bin" $common --out="$tmp/mpi_rank1" >/dev/null
+fi
 python3 - "$tmp" <<'PY'
 import json, sys
 def rows(name):
@@ -31,5 +37,10 @@ if whole != resumed:
     sys.exit("RESUME MISMATCH")
 if whole != sharded:
     sys.exit("SHARD MISMATCH")
+import os
+if os.path.exists(f"{sys.argv[1]}/mpi/extractors.json"):
+    if whole != rows("mpi"):
+        sys.exit("MPI MISMATCH")
+    print("mpirun -np 2 exact")
 print("resume and shards exact")
 PY

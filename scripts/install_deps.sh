@@ -3,14 +3,15 @@
 # from anywhere else). Idempotent: when every package is already installed it does nothing, so a
 # warm machine needs no network.
 #   bash scripts/install_deps.sh           # build + test: compilers, CMake, Meson, the header libraries,
-#                                          # pybind11, numpy and pytest for the Python module
+#                                          # pybind11, numpy and pytest for the Python module, Open MPI
 #   bash scripts/install_deps.sh --bench   # also the bench baselines and reference scripts (OpenBLAS, OpenCV, PyTorch)
 set -euo pipefail
 
 # fonts-dejavu-core: the text of the PNG figures (io/plot.hpp; without it they are drawn without text).
 packages=(libeigen3-dev libxsimd-dev doctest-dev libstb-dev nlohmann-json3-dev fonts-dejavu-core
           cmake meson ninja-build g++ clang libclang-rt-14-dev pkg-config python3  # libclang-rt: ASan, UBSan, libFuzzer
-          python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest)  # the Python module and its tests
+          python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest   # the Python module and its tests
+          libopenmpi-dev openmpi-bin)  # dist/ (parallax::mpi) and its tests under mpirun
 bench_packages=(libopenblas-dev libopencv-dev python3-torch python3-skimage)
 
 for arg in "$@"; do

@@ -6,8 +6,10 @@
 # Stages (each is counted; a build or setup that fails counts as one failed test):
 #   static      umbrella up to date (scripts/gen_umbrella.py --check), inline specifiers
 #               (scripts/check_inline.py and its self-test)
-#   cmake-gcc   GCC 12, -Wall -Wextra: tests, examples (and benches outside CI) built; ctest runs the
-#               doctest programs and the compile-fail cases
+#   cmake-gcc   GCC 12, -Wall -Wextra: tests, examples (and benches outside CI) built, all at -O1 and
+#               portable (examples and benches are tested here, not timed: scripts/main.sh and the
+#               README's bench commands build them -O3 -march=native); ctest runs the doctest programs,
+#               the compile-fail cases, the examples' end-to-end checks and dist/ under mpirun -np 2
 #   python      the pybind11 module parallax and its C++ reference program (built in the cmake-gcc
 #               folder), then pytest python/tests; a missing pybind11 is a failure, since
 #               install_deps.sh installs it; the torch test is skipped where python3-torch is absent
@@ -44,7 +46,7 @@ if [[ "${PARALLAX_WERROR:-1}" == 1 ]]; then werror_cmake=ON; werror_meson=true; 
 for arg in "$@"; do
     case "$arg" in
         --clean) rm -rf "$root" ;;
-        -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,31p' "$0"; exit 0 ;;
         *) echo "test.sh: unknown argument '$arg' (try --help)" >&2; exit 2 ;;
     esac
 done
@@ -94,12 +96,17 @@ gcc_dir="$root/cmake-gcc"
 if logged cmake_gcc_configure cmake -S . -B "$gcc_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release \
         -DCMAKE_CXX_COMPILER="$gxx" -DPARALLAX_WERROR="$werror_cmake" -DPARALLAX_BUILD_TESTS=ON \
         -DPARALLAX_BUILD_EXAMPLES=ON -DPARALLAX_BUILD_BENCH="$bench" -DPARALLAX_HEADER_CHECKS=OFF \
+        -DPARALLAX_FAST_OPT=-O1 -DPARALLAX_NATIVE=OFF \
         -DPython_EXECUTABLE="$python" -UPARALLAX_BUILD_PYTHON; then  # -U: re-decide from whether pybind11 is found now
     # -k 0: build everything that can be built, so one broken test does not hide the others.
     if logged cmake_gcc_build ninja -C "$gcc_dir" -j "$jobs" -k 0; then
         p=$((p + 1))
     else
         f=$((f + 1)); note="build failed: $(grep -c '^FAILED:' "$logs/cmake_gcc_build.log") target(s), see $logs/cmake_gcc_build.log"
+    fi
+    # Not a skip: install_deps.sh installs Open MPI, so without it dist/'s tests would silently not run.
+    if ! grep -q '^PARALLAX_WITH_MPI:BOOL=ON' "$gcc_dir/CMakeCache.txt"; then
+        f=$((f + 1)); note="$note MPI not found (install_deps.sh installs libopenmpi-dev, openmpi-bin): dist/ untested"
     fi
     section "CMake + GCC: ctest"
     (cd "$gcc_dir" && logged ctest ctest -j "$jobs" --timeout 600 --output-on-failure)

@@ -11,7 +11,7 @@ target_compile_definitions(parallax_test_main PUBLIC DOCTEST_CONFIG_SUPER_FAST_A
 target_compile_options(parallax_test_main PUBLIC ${PARALLAX_TEST_WARNINGS} ${PARALLAX_TEST_OPT})
 
 file(GLOB_RECURSE PARALLAX_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-list(FILTER PARALLAX_TEST_SOURCES EXCLUDE REGEX "/(consumers|compile_fail|headers)/")
+list(FILTER PARALLAX_TEST_SOURCES EXCLUDE REGEX "/(consumers|compile_fail|headers|dist)/")
 foreach(src ${PARALLAX_TEST_SOURCES})
     file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${src})
     string(REGEX REPLACE "\\.cpp$" "" name ${rel})
@@ -20,6 +20,20 @@ foreach(src ${PARALLAX_TEST_SOURCES})
     target_link_libraries(${name} PRIVATE parallax_test_main)
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
+
+# dist/ under mpirun with 2 ranks (its own main: MPI starts before doctest), and a failing rank ending
+# the job (tests/dist/abort_test.sh). OMPI_ALLOW_RUN_AS_ROOT*: CI runs as root, which Open MPI refuses
+# unless told; --oversubscribe: 2 ranks may exceed the cores Open MPI counts.
+if(TARGET parallax::mpi)
+    add_executable(dist_mpi_test dist/mpi_test.cpp)
+    target_link_libraries(dist_mpi_test PRIVATE parallax::mpi)
+    target_include_directories(dist_mpi_test SYSTEM PRIVATE ${PARALLAX_DOCTEST_INCLUDE_DIR})
+    target_compile_options(dist_mpi_test PRIVATE ${PARALLAX_TEST_WARNINGS} ${PARALLAX_TEST_OPT})
+    add_test(NAME dist_mpi_test COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe $<TARGET_FILE:dist_mpi_test>)
+    add_test(NAME dist_abort COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dist/abort_test.sh ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:dist_mpi_test>)
+    set_tests_properties(dist_mpi_test dist_abort PROPERTIES TIMEOUT 120
+        ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+endif()
 
 # The script-driven checks run the compiler directly, with the flags a consumer of parallax gets.
 find_package(Python3 COMPONENTS Interpreter)
@@ -54,7 +68,7 @@ endforeach()
 if(PARALLAX_HEADER_CHECKS)
     file(GLOB_RECURSE PARALLAX_PUBLIC_HEADERS CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include/parallax
         ${PROJECT_SOURCE_DIR}/include/parallax/*.hpp)
-    list(FILTER PARALLAX_PUBLIC_HEADERS EXCLUDE REGEX "(^|/)detail/")
+    list(FILTER PARALLAX_PUBLIC_HEADERS EXCLUDE REGEX "(^|/)detail/|^dist/")  # dist/ needs <mpi.h>: tests/dist/mpi_test.cpp includes it first
     foreach(header ${PARALLAX_PUBLIC_HEADERS})
         string(REGEX REPLACE "\\.hpp$" "" name ${header})
         string(REPLACE "/" "_" name ${name})

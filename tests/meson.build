@@ -11,7 +11,7 @@ test_main = static_library('parallax_test_main', 'main.cpp', dependencies: paral
 
 test_list = run_command(py, root / 'scripts' / 'list_files.py', meson.current_source_dir(),
   '--suffix', '_test.cpp', '--relative', '--exclude', 'consumers', '--exclude', 'compile_fail',
-  '--exclude', 'headers', check: true).stdout().strip()
+  '--exclude', 'headers', '--exclude', 'dist', check: true).stdout().strip()
 foreach rel : test_list.split('\n')
   if rel != ''
     name = rel.replace('.cpp', '').replace('/', '_')
@@ -19,6 +19,17 @@ foreach rel : test_list.split('\n')
     test(name, exe, workdir: meson.current_build_dir(), timeout: 600)
   endif
 endforeach
+
+# dist/ under mpiexec with 2 ranks, and a failing rank ending the job (as in tests/CMakeLists.txt).
+mpiexec = find_program('mpiexec', 'mpirun', required: false)
+if mpi_dep.found() and mpiexec.found()
+  doctest_dep = declare_dependency(compile_args: test_args)
+  dist_mpi_test = executable('dist_mpi_test', 'dist/mpi_test.cpp', dependencies: [parallax_mpi_dep, doctest_dep])
+  mpi_env = {'OMPI_ALLOW_RUN_AS_ROOT': '1', 'OMPI_ALLOW_RUN_AS_ROOT_CONFIRM': '1', 'OMPI_MCA_rmaps_base_oversubscribe': '1'}
+  test('dist_mpi_test', mpiexec, args: ['-np', '2', '--oversubscribe', dist_mpi_test], env: mpi_env, is_parallel: false, timeout: 120)
+  test('dist_abort', find_program('bash'), args: [files('dist/abort_test.sh'), mpiexec.full_path(), dist_mpi_test], env: mpi_env,
+    is_parallel: false, timeout: 120)
+endif
 
 # The script-driven checks call the compiler directly with the flags a consumer gets.
 check_flags = ['-std=c++20', '-I' + (root / 'include'), '-DEIGEN_DONT_PARALLELIZE', '-Wall', '-Wextra']

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Header self-containment: every public header compiles on its own, and twice in a row.
 
-For each include/parallax/**/*.hpp (detail/ excluded: those are implementation helpers) a TU
+For each include/parallax/**/*.hpp (detail/ excluded: those are implementation helpers; dist/ too: it
+needs <mpi.h>, and tests/dist/mpi_test.cpp includes it first, alone) a TU
     #include "parallax/<header>"
     #include "parallax/<header>"      // include guard / #pragma once works
 is generated under --out and compiled with -fsyntax-only (front end only: cheap, and warnings
@@ -27,7 +28,7 @@ INCLUDE = os.path.join(ROOT, "include", "parallax")
 def public_headers() -> list:
     out = []
     for dirpath, dirnames, filenames in os.walk(INCLUDE):
-        dirnames[:] = [d for d in dirnames if d != "detail"]
+        dirnames[:] = [d for d in dirnames if d != "detail" and not (dirpath == INCLUDE and d == "dist")]
         for f in filenames:
             if f.endswith(".hpp"):
                 out.append(os.path.relpath(os.path.join(dirpath, f), INCLUDE).replace(os.sep, "/"))
