@@ -17,6 +17,7 @@
 #include "parallax/io/atomic_file.hpp"
 #include "parallax/io/json_config.hpp"
 #include "parallax/io/png.hpp"
+#include "parallax/io/plot.hpp"
 #include "parallax/io/read_file.hpp"
 #include "parallax/nets/cnn_encoder_decoder.hpp"
 #include "parallax/nets/cnn_unet.hpp"
@@ -294,44 +295,14 @@ void write_figure(const fs::path& file, const std::vector<std::array<vision::Ima
     io::write_png(file, img);
 }
 
-// The training-loss curves of a study as a plain line chart: x = epoch 0..max, y = mean training loss
-// from 0 to the largest, one colour per setup in the order the markdown lists them (io/plot.hpp, which
-// labels axes, is not on main yet, so the axes carry no text and the markdown gives the scale).
-void write_curves(const fs::path& file, const std::vector<std::vector<double>>& curves)
+// The training-loss curves of a study: mean training loss per epoch, one labelled series per setup
+// (io/plot.hpp: numbered axes, legend; .png and .svg).
+void write_curves(const fs::path& file, const std::vector<io::Series>& curves)
 {
-    constexpr std::size_t w = 480, h = 320, m = 24;
-    constexpr std::uint8_t colours[][3] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {127, 127, 127}};
-    io::Image8 img{w, h, 3, std::vector<std::uint8_t>(w * h * 3, 255)};
-    auto put = [&](long x, long y, const std::uint8_t* c) {
-        if (x < 0 || y < 0 || x >= long(w) || y >= long(h)) return;
-        for (int k = 0; k < 3; ++k) img.pixels[(std::size_t(y) * w + std::size_t(x)) * 3 + k] = c[k];
-    };
-    const std::uint8_t black[3] = {0, 0, 0};
-    for (std::size_t x = m; x < w - m / 2; ++x) put(long(x), long(h - m), black);
-    for (std::size_t y = m / 2; y <= h - m; ++y) put(long(m), long(y), black);
-    double top = 0;
-    std::size_t n = 1;
-    for (const auto& c : curves) {
-        for (const double v : c) top = std::max(top, v);
-        n = std::max(n, c.size());
-    }
-    if (top <= 0) return;
-    auto px = [&](std::size_t e, double v) {
-        return std::pair{double(m) + double(e) / double(n) * double(w - 3 * m / 2), double(h - m) - v / top * double(h - 3 * m / 2)};
-    };
-    for (std::size_t e = 0; e <= n; ++e) {  // a tick per epoch
-        const auto [x, y] = px(e, 0);
-        for (int d = 0; d < 4; ++d) put(long(x), long(y) + d, black);
-    }
-    for (std::size_t i = 0; i < curves.size(); ++i)
-        for (std::size_t e = 1; e < curves[i].size(); ++e) {  // point e - 1 sits at epoch e
-            const auto [x0, y0] = px(e, curves[i][e - 1]);
-            const auto [x1, y1] = px(e + 1, curves[i][e]);
-            for (int t = 0; t <= 200; ++t)
-                for (int d = -1; d <= 1; ++d)
-                    put(std::lround(x0 + (x1 - x0) * t / 200.0), std::lround(y0 + (y1 - y0) * t / 200.0) + d, colours[i % 8]);
-        }
-    io::write_png(file, img);
+    io::Plot plot{.title = "Training loss per epoch", .x_label = "epoch", .y_label = "mean training loss", .x_min = 0, .y_min = 0};
+    for (const auto& c : curves) plot.add_series(c);
+    plot.write_png(fs::path(file).replace_extension(".png"));
+    plot.write_svg(fs::path(file).replace_extension(".svg"));
 }
 
 // Trains (or resumes) one setup until it is done or the session's budget is spent, then scores it.
@@ -555,11 +526,9 @@ std::string report_md(const StudyConfig& cfg, const io::Json& rep)
         md += "\n";
     }
     md += rep["notes"].get<std::string>() + "\n";
-    // The curves as numbers (a loss-curve plot needs io/plot.hpp, not on main yet).
+    // The curves as a figure and, for the reader who wants the numbers, as a list.
     md += "\n## Training curves (mean training loss per epoch; test PSNR on the first " + std::to_string(cfg.curve_images) + " test pairs)\n\n";
-    md += "`figures/" + cfg.study + "_loss.png`: mean training loss (y, from 0 at the bottom axis to " + rep["loss_top"].dump() +
-          " at the top) against epoch (x, a tick per epoch from 0), one line per setup in the order and colours listed here "
-          "(blue, orange, green, red, purple, brown, pink, grey); the axes carry no text until io/plot.hpp lands.\n\n";
+    md += "![Mean training loss against epoch, one line per setup](figures/" + cfg.study + "_loss.png)\n\n";
     for (const auto& ds : rep["datasets"])
         for (const auto& r : ds["rows"]) {
             if (!r.contains("curve")) continue;
@@ -647,15 +616,15 @@ try {
                   cfg.preset.c_str(), cfg.resolution.c_str(), data[0].n_train, data[0].n_test, cfg.epochs, cfg.warmup_epochs, cfg.train.batch,
                   (unsigned long long)cfg.seed, machine().c_str(), pool.size());
     rep["scale"] = scale;
-    std::vector<std::vector<double>> curves;
-    double top = 0;
+    std::vector<io::Series> curves;
     for (const auto& ds : rep["datasets"])
         for (const auto& r : ds["rows"])
             if (r.contains("curve")) {
-                curves.emplace_back();
-                for (const auto& p : r["curve"]) curves.back().push_back(p["train_loss"].get<double>()), top = std::max(top, curves.back().back());
+                io::Series c{.label = r["net"].get<std::string>() + " / " + ds["name"].get<std::string>() + " / " + r["variant"].get<std::string>(),
+                             .marker_size = 2};
+                for (const auto& p : r["curve"]) c.x.push_back(p["epoch"].get<double>()), c.y.push_back(p["train_loss"].get<double>());
+                curves.push_back(std::move(c));
             }
-    rep["loss_top"] = top;
     fs::create_directories(fs::path(cfg.out) / "figures");
     write_curves(fs::path(cfg.out) / "figures" / (cfg.study + "_loss.png"), curves);
     rep["finished"] = finished;
