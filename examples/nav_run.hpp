@@ -108,6 +108,12 @@ struct Summary {  // mean and std over episodes
     double reward = 0, reward_sd = 0, progress = 0, progress_sd = 0, success = 0, collision = 0;
     std::size_t episodes = 0;
 };
+// Where one (setup, seed) run lives: <out>/seed_<n>/ (checkpoint.bin, log.jsonl, result.json).
+inline std::filesystem::path seed_dir(const std::filesystem::path& out, std::uint64_t seed)
+{
+    return out / ("seed_" + std::to_string(seed));
+}
+
 inline Summary summarize(const std::vector<rl::NavEpisode>& eps)
 {
     Summary s;
@@ -154,7 +160,7 @@ inline void plot_training(const std::string& out, const std::vector<std::uint64_
     io::Plot aux{.title = "Auxiliary task loss", .x_label = "environment steps", .y_label = "auxiliary loss"};
     bool any_aux = false;
     for (std::uint64_t seed : seeds) {
-        std::ifstream f(std::filesystem::path(out) / ("seed_" + std::to_string(seed)) / "log.jsonl");
+        std::ifstream f(seed_dir(out, seed) / "log.jsonl");
         io::Series r{.label = "seed " + std::to_string(seed)}, a{.label = "seed " + std::to_string(seed)};
         for (std::string line; std::getline(f, line);) {
             const Json j = Json::parse(line, nullptr, false);
@@ -291,7 +297,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
 {
     using Agent = rl::NavPpo<Env, Extractor>;
     namespace fs = std::filesystem;
-    const fs::path dir = fs::path(cfg.out) / ("seed_" + std::to_string(seed));
+    const fs::path dir = seed_dir(cfg.out, seed);
     const fs::path result_path = dir / "result.json";
     if (cfg.resume && fs::exists(result_path)) {
         SeedResult done = seed_result_from_json(io::read_json(result_path));
@@ -417,7 +423,7 @@ void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, 
     using Agent = rl::NavPpo<Env, Extractor>;
     if (!cfg.resume) return;
     for (std::uint64_t seed : cfg.seeds) {
-        const auto dir = std::filesystem::path(cfg.out) / ("seed_" + std::to_string(seed));
+        const auto dir = seed_dir(cfg.out, seed);
         const auto ckpt = dir / "checkpoint.bin";
         if (std::filesystem::exists(dir / "result.json") || !std::filesystem::exists(ckpt)) continue;  // as run_seed decides
         auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);

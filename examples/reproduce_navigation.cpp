@@ -224,7 +224,7 @@ nav_run::SeedResult run_unit(const nav_run::RunConfig& cfg, std::uint64_t seed, 
 std::optional<nav_run::SeedResult> read_run(const nav_run::RunConfig& cfg, std::uint64_t seed)
 {
     namespace fs = std::filesystem;
-    const fs::path dir = fs::path(cfg.out) / ("seed_" + std::to_string(seed));
+    const fs::path dir = nav_run::seed_dir(cfg.out, seed);
     if (fs::exists(dir / "result.json")) {
         return nav_run::seed_result_from_json(io::read_json(dir / "result.json"));
     }
@@ -421,17 +421,17 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
 // Under mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE; MPICH and Slurm PMI_SIZE) every rank is one shard of
 // the grid, and rank 0 gathers the ranks' result.json files (so no shared file system is needed) and
 // writes the report. Started without mpirun, the program never initialises MPI.
+#if PARALLAX_EXAMPLES_MPI
 bool launched_by_mpirun() { return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE"); }
 
-#if PARALLAX_EXAMPLES_MPI
-// The result.json of every (setup, seed) run this rank finished, as {"<setup key>/seed_<n>": text}.
+// The result.json of every (setup, seed) run this rank finished, keyed by the run's folder under --out.
 std::string finished_runs(const StudyConfig& c, const std::vector<Setup>& setups)
 {
     Json j = Json::object();
     for (const auto& s : setups)
         for (auto seed : c.seeds) {
-            const auto dir = std::filesystem::path(run_config(c, s).out) / ("seed_" + std::to_string(seed));
-            if (std::filesystem::exists(dir / "result.json")) j[s.key() + "/seed_" + std::to_string(seed)] = io::read_json(dir / "result.json");
+            const auto dir = nav_run::seed_dir(run_config(c, s).out, seed);
+            if (std::filesystem::exists(dir / "result.json")) j[std::filesystem::relative(dir, c.out).generic_string()] = io::read_json(dir / "result.json");
         }
     return j.dump();
 }
@@ -442,7 +442,7 @@ void store_runs(const StudyConfig& c, const std::vector<std::string>& per_rank)
     for (const auto& text : per_rank) {
         const Json runs = Json::parse(text);  // named: items() of a temporary would dangle in the loop
         for (const auto& [key, result] : runs.items()) {
-            const auto path = std::filesystem::path(c.out) / "runs" / key / "result.json";
+            const auto path = std::filesystem::path(c.out) / key / "result.json";
             if (std::filesystem::exists(path)) continue;
             std::filesystem::create_directories(path.parent_path());
             io::write_file_atomic(path, result.dump(1));
