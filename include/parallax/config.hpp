@@ -20,9 +20,11 @@
 
 #if defined(__GNUC__) || defined(__clang__)
 #define PARALLAX_INLINE inline __attribute__((always_inline))
+#define PARALLAX_NOINLINE __attribute__((noinline))
 #define PARALLAX_RESTRICT __restrict__
 #else
 #define PARALLAX_INLINE inline
+#define PARALLAX_NOINLINE
 #define PARALLAX_RESTRICT
 #endif
 

@@ -9,6 +9,7 @@
 
 #include "parallax/core/tensor.hpp"
 
+#include <string_view>
 #include <type_traits>
 
 namespace parallax {
@@ -31,6 +32,10 @@ template <class P>
 struct is_param : std::false_type {};
 template <class S, class T>
 struct is_param<Param<S, T>> : std::true_type {};
+
+// Anything with visit_parameters: a bound layer, a net, a hand-written bundle of Params.
+template <class N>
+concept ParameterHolder = requires(N& n) { n.visit_parameters([](std::string_view, auto&) {}); };
 
 // Zero every gradient of a layer or net.
 template <class L>

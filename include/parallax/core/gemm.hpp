@@ -517,17 +517,27 @@ PARALLAX_INLINE void micro_kernel(std::size_t kc, const ASliver<T, Step, MR>& a,
     }
 }
 
-// The narrowest kernel that covers `cols` columns: whole registers only, so an edge of 8 floats
-// costs one register row, not NR.
+// The narrowest kernel that covers `cols` < NR columns: whole registers only, so an edge of 8 floats
+// costs one register row, not NR. Edges that need every register (a ragged last one) take the
+// full-width kernel inline; the narrower ones are never inlined: one copy per Step serves every
+// sweep (inlined, each sweep held NV - 1 more unrolled kernels, a third of GCC's time on gemm in every
+// program), and they are the last panel of a row, rarely where the time goes.
+template <class T, AStep Step>
+PARALLAX_NOINLINE void micro_kernel_narrow(std::size_t kc, const ASliver<T, Step>& a, const T* b, T* c, std::size_t ldc,
+                                           std::size_t rows, std::size_t cols, T alpha, T beta)
+{
+    constexpr std::size_t lanes = Blocking<T>::lanes;
+    const std::size_t nv = (cols + lanes - 1) / lanes;
+    unroll<Blocking<T>::nv - 1>([&](auto v) {
+        if (v + 1 == nv) micro_kernel<T, decltype(v)::value + 1, Step>(kc, a, b, c, ldc, rows, cols, alpha, beta);
+    });
+}
 template <class T, AStep Step>
 PARALLAX_INLINE void micro_kernel_edge(std::size_t kc, const ASliver<T, Step>& a, const T* b, T* c, std::size_t ldc,
                                        std::size_t rows, std::size_t cols, T alpha, T beta)
 {
-    constexpr std::size_t lanes = Blocking<T>::lanes;
-    const std::size_t nv = (cols + lanes - 1) / lanes;
-    unroll<Blocking<T>::nv>([&](auto v) {
-        if (v + 1 == nv) micro_kernel<T, decltype(v)::value + 1, Step>(kc, a, b, c, ldc, rows, cols, alpha, beta);
-    });
+    if (cols > (Blocking<T>::nv - 1) * Blocking<T>::lanes) micro_kernel<T, Blocking<T>::nv, Step>(kc, a, b, c, ldc, rows, cols, alpha, beta);
+    else micro_kernel_narrow(kc, a, b, c, ldc, rows, cols, alpha, beta);
 }
 
 // The runs of gathered rows that make up columns [k0, k0 + kc) of A, as offsets from a row's start.
@@ -714,14 +724,14 @@ void gemm(Trans ta, Trans tb, std::size_t M, std::size_t N, std::size_t K, T alp
             for (std::size_t j = 0; j < N; ++j) C[i * ldc + j] = beta == T(0) ? T(0) : beta * C[i * ldc + j];
         return;
     }
+    // Eigen's GEBP only where the packed kernel is missing: discarded, it costs a program no compile time.
 #if !defined(PARALLAX_NO_SIMD) && !defined(XSIMD_NO_SUPPORTED_ARCHITECTURE)
-    if constexpr (detail::gemm_fast::available<T>) {
+    if constexpr (detail::gemm_fast::available<T>)
         detail::gemm_fast::gemm(detail::gemm_fast::Dense<T>{ta, A, lda}, detail::gemm_fast::Dense<T>{tb, B, ldb}, M, N, K,
                                 alpha, beta, C, ldc, pool);
-        return;
-    }
+    else
 #endif
-    detail::gemm_eigen(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc, pool);
+        detail::gemm_eigen(ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc, pool);
 }
 
 namespace detail {

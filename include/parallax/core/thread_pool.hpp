@@ -61,25 +61,36 @@ public:
     template <class F>
     void parallel_for(std::size_t n, F&& f)
     {
-        const std::size_t chunks = std::min(n, size());
-        if (chunks <= 1 || inside_worker()) {
-            if (n) f(std::size_t{0}, n);
+        // f's body is compiled once, into `chunk`, and serves both paths; the pool's machinery (run)
+        // is one function for every caller, not one copy per lambda.
+        struct Ctx {
+            F& f;
+            std::size_t n, chunks;
+        };
+        const auto chunk = [](void* p, std::size_t c) {
+            auto& x = *static_cast<Ctx*>(p);
+            x.f(c * x.n / x.chunks, (c + 1) * x.n / x.chunks);
+        };
+        if (n == 0) return;
+        Ctx ctx{f, n, std::min(n, size())};
+        if (ctx.chunks == 1 || inside_worker()) {
+            ctx.chunks = 1;
+            chunk(&ctx, 0);
             return;
         }
-        run_chunks(chunks, [&](std::size_t c) {
-            f(c * n / chunks, (c + 1) * n / chunks);
-        });
+        run(ctx.chunks, chunk, &ctx);
     }
 
     // f(thread_index) once on every thread of the pool.
     template <class F>
     void run_on_all(F&& f)
     {
+        const auto call = [](void* p, std::size_t i) { (*static_cast<std::remove_reference_t<F>*>(p))(i); };
         if (size() == 1 || inside_worker()) {
-            for (std::size_t i = 0; i < size(); ++i) f(i);
+            for (std::size_t i = 0; i < size(); ++i) call(&f, i);
             return;
         }
-        run_chunks(size(), f);
+        run(size(), call, &f);
     }
 
 private:
@@ -96,16 +107,14 @@ private:
         return flag;
     }
 
-    template <class F>
-    void run_chunks(std::size_t chunks, F&& f)
+    void run(std::size_t chunks, void (*fn)(void*, std::size_t), void* ctx)
     {
         std::lock_guard caller(submit_);  // one job at a time; callers from several threads queue here
-        auto trampoline = [](void* ctx, std::size_t c) { (*static_cast<std::remove_reference_t<F>*>(ctx))(c); };
         Job job;
         {
             std::lock_guard lock(mutex_);
             ++generation_;
-            job = job_ = {trampoline, static_cast<void*>(&f), chunks, generation_};
+            job = job_ = {fn, ctx, chunks, generation_};
             pending_.store(chunks - 1, std::memory_order_relaxed);
             error_ = nullptr;
             // Generation in the high half: a worker still holding an older job can never claim a
@@ -115,7 +124,7 @@ private:
         wake_.notify_all();
         inside_worker() = true;
         try {
-            f(std::size_t{0});
+            fn(ctx, 0);
         } catch (...) {
             record_error();
         }

@@ -288,18 +288,16 @@ CheckpointExtras load_checkpoint(const std::filesystem::path& path, Model& model
     if (mb.position() != n - 8 - checkpoint_header_size) throw Error("format", src, "unexpected bytes after the last section");
 
     // Validate everything, then write: a failed load changes nothing.
-    const auto model_by_name = detail::match_records(model_records, collect_state(model), "model", src);
+    const auto refs = state_refs(model);
+    const auto model_by_name = detail::match_records(model_records, collect_state(refs), "model", src);
     std::map<std::string, const Record*, std::less<>> opt_by_name;
     constexpr bool weights_only = std::is_same_v<Optimizer, NoOptimizerState>;
     if constexpr (!weights_only) opt_by_name = detail::match_records(opt_records, detail::collect_optimizer_state(opt), "optimizer", src);
 
-    auto take = [&](std::string_view name, auto& x) {
-        auto& t = detail::tensor_of(x);
-        const Record& r = *model_by_name.find(name)->second;
-        std::memcpy(t.data(), r.bytes.data(), r.bytes.size());
-    };
-    model.visit_parameters(take);
-    parallax::visit_buffers(model, take);
+    for (const auto& t : refs) {
+        const Record& r = *model_by_name.find(t.name)->second;
+        if (t.bytes) std::memcpy(t.data, r.bytes.data(), t.bytes);
+    }
     if constexpr (!weights_only)
         opt.visit_state([&](std::string_view name, auto values) {
             const Record& r = *opt_by_name.find(name)->second;

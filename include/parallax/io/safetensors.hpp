@@ -229,14 +229,6 @@ inline std::vector<std::uint64_t> torch_shape(std::vector<std::uint64_t> dims)
     return dims;
 }
 
-template <class Model, class F>
-void visit_state_tensors(Model& model, F&& f)
-{
-    auto g = [&](std::string_view name, auto& x) { f(name, detail::tensor_of(x)); };
-    model.visit_parameters(g);
-    parallax::visit_buffers(model, g);
-}
-
 inline std::string shape_text(const std::vector<std::uint64_t>& d)
 {
     std::string s = "(";
@@ -254,21 +246,29 @@ inline std::string name_list(const std::vector<std::string>& names)
 }  // namespace detail
 
 // Every parameter and buffer of a net, as PyTorch would hold them (4-D kernels permuted to OIHW).
-template <class Model>
-SafeTensors to_safetensors(Model& model, std::map<std::string, std::string> metadata = {})
+inline SafeTensors to_safetensors(const std::vector<TensorRef>& refs, std::map<std::string, std::string> metadata = {})
 {
     SafeTensors st;
     st.metadata = std::move(metadata);
-    detail::visit_state_tensors(model, [&](std::string_view name, auto& t) {
-        using Tn = std::remove_cvref_t<decltype(t)>;
-        using V = typename Tn::value_type;
-        std::vector<std::uint64_t> dims(Tn::shape::dims.begin(), Tn::shape::dims.end());
-        std::vector<V> buf(t.data(), t.data() + Tn::shape::size);
-        if (dims.size() == 4) detail::permute_conv(t.data(), buf.data(), dims, true);
-        const bool fresh = st.tensors.emplace(std::string(name), SafeTensor::from<V>(detail::torch_shape(dims), buf.data(), buf.size())).second;
-        PARALLAX_ASSERT(fresh, "parallax::io::to_safetensors: two tensors of the model share a name");
-    });
+    for (const auto& t : refs) {
+        auto add = [&](auto tag) {
+            using V = decltype(tag);
+            const V* values = reinterpret_cast<const V*>(t.data);
+            std::vector<V> buf(values, values + t.bytes / sizeof(V));
+            if (t.dims.size() == 4) detail::permute_conv(values, buf.data(), t.dims, true);
+            const bool fresh = st.tensors.emplace(t.name, SafeTensor::from<V>(detail::torch_shape(t.dims), buf.data(), buf.size())).second;
+            PARALLAX_ASSERT(fresh, "parallax::io::to_safetensors: two tensors of the model share a name");
+        };
+        PARALLAX_ASSERT(t.dtype <= 1, "parallax::io::to_safetensors: only float and double tensors are exported");
+        if (t.dtype == 0) add(float{});
+        else add(double{});
+    }
     return st;
+}
+template <ParameterHolder Model>
+SafeTensors to_safetensors(Model& model, std::map<std::string, std::string> metadata = {})
+{
+    return to_safetensors(state_refs(model), std::move(metadata));
 }
 
 template <class Model>
@@ -286,28 +286,26 @@ struct ImportReport {
 // tensor of the wrong shape or a non-float dtype is always an error ("shape", "type"), as in
 // torch's load_state_dict; missing and unexpected names are errors only when strict. Everything is
 // checked before anything is written.
-template <class Model>
-ImportReport from_safetensors(Model& model, const SafeTensors& st, std::string_view src, bool strict = true)
+inline ImportReport from_safetensors(const std::vector<TensorRef>& refs, const SafeTensors& st, std::string_view src, bool strict = true)
 {
     ImportReport rep;
     std::vector<std::string> wrong_shape, wrong_type;
-    detail::visit_state_tensors(model, [&](std::string_view name, auto& t) {
-        using Tn = std::remove_cvref_t<decltype(t)>;
-        const auto it = st.tensors.find(name);
+    for (const auto& t : refs) {
+        const auto it = st.tensors.find(t.name);
         if (it == st.tensors.end()) {
-            rep.missing.emplace_back(name);
-            return;
+            rep.missing.push_back(t.name);
+            continue;
         }
-        const auto want = detail::torch_shape(std::vector<std::uint64_t>(Tn::shape::dims.begin(), Tn::shape::dims.end()));
+        const auto want = detail::torch_shape(t.dims);
         if (it->second.shape != want)
-            wrong_shape.push_back("'" + std::string(name) + "' is " + detail::shape_text(it->second.shape) + " in the file, " + detail::shape_text(want) + " in the model");
+            wrong_shape.push_back("'" + t.name + "' is " + detail::shape_text(it->second.shape) + " in the file, " + detail::shape_text(want) + " in the model");
         else if (it->second.dtype != "F32" && it->second.dtype != "F64")
-            wrong_type.push_back("'" + std::string(name) + "' is " + it->second.dtype + ", the model needs F32 or F64");
+            wrong_type.push_back("'" + t.name + "' is " + it->second.dtype + ", the model needs F32 or F64");
         else
-            rep.loaded.emplace_back(name);
-    });
-    std::map<std::string, int, std::less<>> model_names;
-    detail::visit_state_tensors(model, [&](std::string_view name, auto&) { model_names.emplace(std::string(name), 1); });
+            rep.loaded.push_back(t.name);
+    }
+    std::map<std::string_view, int, std::less<>> model_names;
+    for (const auto& t : refs) model_names.emplace(t.name, 1);
     for (const auto& [name, t] : st.tensors)
         if (!model_names.count(name)) rep.unexpected.push_back(name);
     auto joined = [](const std::vector<std::string>& v) {
@@ -320,18 +318,26 @@ ImportReport from_safetensors(Model& model, const SafeTensors& st, std::string_v
     if (strict && !rep.missing.empty()) throw Error("missing", src, "the model's tensors " + detail::name_list(rep.missing) + " are not in the file");
     if (strict && !rep.unexpected.empty()) throw Error("unexpected", src, "the file's tensors " + detail::name_list(rep.unexpected) + " are not in the model");
 
-    detail::visit_state_tensors(model, [&](std::string_view name, auto& t) {
-        using Tn = std::remove_cvref_t<decltype(t)>;
-        using V = typename Tn::value_type;
-        const auto it = st.tensors.find(name);
-        if (it == st.tensors.end()) return;
-        const std::vector<V> v = it->second.template values<V>(src, name);
-        if constexpr (Tn::shape::rank == 4)
-            detail::permute_conv(v.data(), t.data(), std::vector<std::uint64_t>(Tn::shape::dims.begin(), Tn::shape::dims.end()), false);
-        else
-            std::copy(v.begin(), v.end(), t.data());
-    });
+    for (const auto& t : refs) {
+        const auto it = st.tensors.find(t.name);
+        if (it == st.tensors.end()) continue;
+        auto put = [&](auto tag) {
+            using V = decltype(tag);
+            const std::vector<V> v = it->second.template values<V>(src, t.name);
+            V* out = reinterpret_cast<V*>(t.data);
+            if (t.dims.size() == 4) detail::permute_conv(v.data(), out, t.dims, false);
+            else std::copy(v.begin(), v.end(), out);
+        };
+        PARALLAX_ASSERT(t.dtype <= 1, "parallax::io::from_safetensors: only float and double tensors are imported");
+        if (t.dtype == 0) put(float{});
+        else put(double{});
+    }
     return rep;
+}
+template <ParameterHolder Model>
+ImportReport from_safetensors(Model& model, const SafeTensors& st, std::string_view src, bool strict = true)
+{
+    return from_safetensors(state_refs(model), st, src, strict);
 }
 
 template <class Model>

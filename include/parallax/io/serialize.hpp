@@ -11,6 +11,7 @@
 #include "parallax/layers/concepts.hpp"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <istream>
@@ -60,54 +61,86 @@ auto& tensor_of(X& x)
 }
 }  // namespace detail
 
-// Every parameter, then every buffer, as records (names of buffers are unique by construction).
-template <class L>
-std::vector<Record> collect_state(L& layer)
+// One parameter or buffer of a layer, in place. Every writer and loader of io/ works from these, so a
+// net's visit functions are instantiated once per net (state_refs), not once per format and direction.
+struct TensorRef {
+    std::string name;
+    std::uint8_t dtype = 0;  // dtype_code
+    std::vector<std::uint64_t> dims;
+    std::byte* data = nullptr;
+    std::size_t bytes = 0;
+};
+
+// Every parameter, then every buffer (names of buffers are unique by construction).
+template <ParameterHolder L>
+std::vector<TensorRef> state_refs(L& layer)
 {
-    std::vector<Record> out;
+    std::vector<TensorRef> out;
     auto add = [&](std::string_view name, auto& x) {
         auto& t = detail::tensor_of(x);
         using Tn = std::remove_cvref_t<decltype(t)>;
         using T = typename Tn::value_type;
-        Record r;
-        r.name = std::string(name);
-        r.dtype = dtype_code<T>();
-        for (auto d : Tn::shape::dims) r.dims.push_back(d);
-        r.bytes.resize(t.size() * sizeof(T));
-        std::memcpy(r.bytes.data(), t.data(), r.bytes.size());
-        out.push_back(std::move(r));
+        out.push_back({std::string(name), dtype_code<T>(), std::vector<std::uint64_t>(Tn::shape::dims.begin(), Tn::shape::dims.end()),
+                       reinterpret_cast<std::byte*>(t.data()), t.size() * sizeof(T)});
     };
     layer.visit_parameters(add);
     parallax::visit_buffers(layer, add);
     return out;
 }
 
-// Puts records back by name; every tensor of the layer must be found with its exact shape.
-template <class L>
-void restore_state(L& layer, const std::vector<Record>& records, std::string_view source)
+namespace detail {
+inline std::string dims_list(const std::vector<std::uint64_t>& dims)
+{
+    std::string s;
+    for (auto d : dims) s += (s.empty() ? "" : ", ") + std::to_string(d);
+    return s;
+}
+}  // namespace detail
+
+// The tensors' values, as records.
+inline std::vector<Record> collect_state(const std::vector<TensorRef>& refs)
+{
+    std::vector<Record> out;
+    out.reserve(refs.size());
+    for (const auto& t : refs) {
+        Record& r = out.emplace_back();
+        r.name = t.name;
+        r.dtype = t.dtype;
+        r.dims = t.dims;
+        r.bytes.resize(t.bytes);
+        if (t.bytes) std::memcpy(r.bytes.data(), t.data, t.bytes);
+    }
+    return out;
+}
+template <ParameterHolder L>
+std::vector<Record> collect_state(L& layer)
+{
+    return collect_state(state_refs(layer));
+}
+
+// Puts records back by name; every tensor must be found with its exact shape, and all are checked
+// before any is written.
+inline void restore_state(const std::vector<TensorRef>& refs, const std::vector<Record>& records, std::string_view source)
 {
     std::map<std::string, const Record*, std::less<>> by_name;
     for (const auto& r : records) by_name[r.name] = &r;
-    auto take = [&](std::string_view name, auto& x) {
-        auto& t = detail::tensor_of(x);
-        using Tn = std::remove_cvref_t<decltype(t)>;
-        using T = typename Tn::value_type;
-        auto it = by_name.find(name);
-        if (it == by_name.end()) throw Error("missing", source, "no tensor named '" + std::string(name) + "'");
+    std::vector<const Record*> found;
+    for (const auto& t : refs) {
+        auto it = by_name.find(t.name);
+        if (it == by_name.end()) throw Error("missing", source, "no tensor named '" + t.name + "'");
         const Record& r = *it->second;
-        std::vector<std::uint64_t> want(Tn::shape::dims.begin(), Tn::shape::dims.end());
-        if (r.dims != want || r.dtype != dtype_code<T>() || r.bytes.size() != t.size() * sizeof(T)) {
-            std::string got, exp;
-            for (auto d : r.dims) got += (got.empty() ? "" : ", ") + std::to_string(d);
-            for (auto d : want) exp += (exp.empty() ? "" : ", ") + std::to_string(d);
-            throw Error("shape", source, "tensor '" + std::string(name) + "' has shape (" + got + ") dtype " +
-                                             std::to_string(r.dtype) + ", the layer expects (" + exp + ") dtype " +
-                                             std::to_string(dtype_code<T>()));
-        }
-        std::memcpy(t.data(), r.bytes.data(), r.bytes.size());
-    };
-    layer.visit_parameters(take);
-    parallax::visit_buffers(layer, take);
+        if (r.dims != t.dims || r.dtype != t.dtype || r.bytes.size() != t.bytes)
+            throw Error("shape", source, "tensor '" + t.name + "' has shape (" + detail::dims_list(r.dims) + ") dtype " + std::to_string(r.dtype) +
+                                             ", the layer expects (" + detail::dims_list(t.dims) + ") dtype " + std::to_string(t.dtype));
+        found.push_back(&r);
+    }
+    for (std::size_t i = 0; i < refs.size(); ++i)
+        if (refs[i].bytes) std::memcpy(refs[i].data, found[i]->bytes.data(), refs[i].bytes);
+}
+template <ParameterHolder L>
+void restore_state(L& layer, const std::vector<Record>& records, std::string_view source)
+{
+    restore_state(state_refs(layer), records, source);
 }
 
 inline void write_records(std::ostream& os, const std::vector<Record>& records)

@@ -22,10 +22,6 @@
 
 namespace parallax::optim {
 
-// Anything with visit_parameters: a bound layer, a net, a hand-written bundle of Params.
-template <class N>
-concept ParameterHolder = requires(N& n) { n.visit_parameters([](std::string_view, auto&) {}); };
-
 template <class T>
 struct ParamRef {
     std::string name;                    // PyTorch state_dict name ("0.weight")
