@@ -82,7 +82,7 @@ def main():
     ap.add_argument("--cxx", action="append", help="compilers (default: g++ and clang++, those installed)")
     ap.add_argument("--opt", default="-O3", help="optimisation flag (default -O3, what CMake gives the examples)")
     ap.add_argument("--repeat", type=int, default=1, help="compiles per program; the median is reported")
-    ap.add_argument("--only", default="", help="only programs whose name contains this")
+    ap.add_argument("--only", default="", help="only programs whose name contains this (the other rows of OUT.json are kept)")
     ap.add_argument("--out", default=os.path.join(ROOT, "results", "compile_times"), help="writes OUT.md and OUT.json")
     args = ap.parse_args()
     compilers = [c for c in (args.cxx or ["g++", "clang++"]) if shutil.which(c)]
@@ -101,11 +101,16 @@ def main():
                     p = subprocess.run([sys.executable, __file__, "--child", cxx, src, args.opt, tmp, *extra], capture_output=True, text=True)
                     runs.append(json.loads(p.stdout))
                 runs.sort(key=lambda r: r["cpu_s"])
-                r = runs[len(runs) // 2]
+                r = dict(runs[len(runs) // 2], cpu_s_all=[x["cpu_s"] for x in runs])
                 row["by_compiler"][cxx] = r
                 status = "ok" if r["ok"] else "FAILED"
                 print(f"  {name:<28} {cxx:<8} {r['cpu_s']:7.1f} s CPU {r['peak_mb']:6.0f} MB  {status}", flush=True)
             rows.append(row)
+    if args.only and os.path.exists(args.out + ".json"):  # re-measured some programs: keep the others' rows
+        with open(args.out + ".json") as f:
+            kept = {r["program"]: r for r in json.load(f)["rows"]}
+        kept.update({r["program"]: r for r in rows})
+        rows = [kept[name] for name, _, _ in programs() if name in kept]
     machine = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as f:
@@ -119,20 +124,24 @@ def main():
     commit = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     meta = {"date": datetime.date.today().isoformat(), "commit": commit, "machine": machine, "cores": os.cpu_count(),
             "load_average_at_end": load, "opt": args.opt, "compilers": {c: compiler_version(c) for c in compilers},
-            "repeat": args.repeat, "targets_cpu_s": TARGETS}
+            "targets_cpu_s": TARGETS}
+
     with open(args.out + ".json", "w") as f:
         json.dump({"meta": meta, "rows": rows}, f, indent=1)
     md = [f"# Compile times ({args.opt} -march=native, one job, CPU seconds of the compiler and linker)", "",
           f"Measured by `python3 scripts/compile_times.py` on {meta['date']} at {commit}: {machine}, {meta['cores']} cores, "
-          f"load average {' '.join(load)} at the end (CPU time, not wall time, so a loaded machine inflates it only a little). "
+          f"load average {' '.join(load)} at the end (CPU time: less sensitive to other jobs than wall time, not immune). "
           + "; ".join(f"{c}: {v}" for c, v in meta["compilers"].items()) + ".", "",
           "| program | " + " | ".join(f"{c} CPU s | {c} peak MB" for c in compilers) + " | target |",
           "|---|" + "---:|---:|" * len(compilers) + "---|"]
+    md.insert(3, "Median of the compiles made; the range in brackets where a program was compiled more than once (`--repeat`).")
     for row in rows:
         cells = []
         for c in compilers:
             r = row["by_compiler"][c]
-            cells += [f"{r['cpu_s']:.1f}" if r["ok"] else "failed", f"{r['peak_mb']:.0f}"]
+            spread = r.get("cpu_s_all", [])
+            cpu = f"{r['cpu_s']:.1f}" + (f" ({spread[0]:.1f}-{spread[-1]:.1f})" if len(spread) > 1 else "")
+            cells += [cpu if r["ok"] else "failed", f"{r['peak_mb']:.0f}"]
         target = TARGETS.get(row["program"])
         verdict = ""
         if target:
