@@ -190,15 +190,18 @@ int main(int argc, char** argv)
     }
     if (torch_times.empty()) std::printf("# PyTorch: not available (/usr/bin/python3 with python3-torch)\n");
 
-    std::printf("%-26s %9s | %9s %9s %7s | %9s %9s %7s\n", "stage (HxWxC)", "naive", "px fwd", "pt fwd", "px/pt", "px f+b", "pt f+b", "px/pt");
-    std::printf("%-26s %9s | %9s %9s %7s | %9s %9s %7s\n", "", "GFLOP/s", "GFLOP/s", "GFLOP/s", "", "GFLOP/s", "GFLOP/s", "");
+    const double peak = bench::peak_gflops(unsigned(threads));
+    std::printf("# FP32 FMA peak, measured now: %.1f GFLOP/s on %zu thread(s) (bench::peak_gflops); %%pk = parallax's share of it\n", peak, threads);
+    std::printf("%-26s %9s | %9s %5s %9s %7s | %9s %5s %9s %7s\n", "stage (HxWxC)", "naive", "px fwd", "%pk", "pt fwd", "px/pt", "px f+b", "%pk",
+                "pt f+b", "px/pt");
+    std::printf("%-26s %9s | %9s %5s %9s %7s | %9s %5s %9s %7s\n", "", "GFLOP/s", "GFLOP/s", "", "GFLOP/s", "", "GFLOP/s", "", "GFLOP/s", "");
     for (const auto& r : rows) {
         auto it = torch_times.find(r.name);
         const double pt_f = it == torch_times.end() ? NAN : it->second.first;
         const double pt_fb = it == torch_times.end() ? NAN : it->second.second;
-        const double g = 1e-9;
-        std::printf("%-26s %9.2f | %9.1f %9.1f %7.2f | %9.1f %9.1f %7.2f\n", r.name.c_str(), r.flop / r.naive * g, r.flop / r.fwd * g,
-                    r.flop / pt_f * g, pt_f / r.fwd, 3 * r.flop / r.fwdbwd * g, 3 * r.flop / pt_fb * g, pt_fb / r.fwdbwd);
+        const double g = 1e-9, fwd = r.flop / r.fwd * g, fb = 3 * r.flop / r.fwdbwd * g;
+        std::printf("%-26s %9.2f | %9.1f %5.0f %9.1f %7.2f | %9.1f %5.0f %9.1f %7.2f\n", r.name.c_str(), r.flop / r.naive * g, fwd,
+                    100 * fwd / peak, r.flop / pt_f * g, pt_f / r.fwd, fb, 100 * fb / peak, 3 * r.flop / pt_fb * g, pt_fb / r.fwdbwd);
     }
     std::printf("# forward+backward counted as 3x the forward FLOPs; px/pt > 1 means parallax is faster\n");
     return 0;
