@@ -85,12 +85,15 @@ public:
     template <class F>
     void run_on_all(F&& f)
     {
-        const auto call = [](void* p, std::size_t i) { (*static_cast<std::remove_reference_t<F>*>(p))(i); };
+        struct Ctx {
+            F& f;
+        } ctx{f};
+        const auto call = [](void* p, std::size_t i) { static_cast<Ctx*>(p)->f(i); };
         if (size() == 1 || inside_worker()) {
-            for (std::size_t i = 0; i < size(); ++i) call(&f, i);
+            for (std::size_t i = 0; i < size(); ++i) call(&ctx, i);
             return;
         }
-        run(size(), call, &f);
+        run(size(), call, &ctx);
     }
 
 private:
