@@ -145,13 +145,6 @@ inline std::uint64_t records_size(const std::vector<Record>& rs)
     return n;
 }
 
-inline std::string dims_text(const std::vector<std::uint64_t>& d)
-{
-    std::string s = "(";
-    for (std::size_t i = 0; i < d.size(); ++i) s += (i ? ", " : "") + std::to_string(d[i]);
-    return s + ")";
-}
-
 inline const char* dtype_name(std::uint8_t code) { return code == 0 ? "float32" : code == 1 ? "float64" : code == 2 ? "uint64" : "unknown"; }
 
 // Checks that `records` holds exactly `want` (name, dtype, dims), in any order; `what` is "model" or "optimizer".
@@ -166,8 +159,8 @@ inline std::map<std::string, const Record*, std::less<>> match_records(const std
         if (it == by_name.end()) throw Error("missing", source, "no " + std::string(what) + " tensor named '" + w.name + "'");
         const Record& r = *it->second;
         if (r.dims != w.dims || r.dtype != w.dtype)
-            throw Error("shape", source, std::string(what) + " tensor '" + w.name + "' is " + dtype_name(r.dtype) + " " + dims_text(r.dims) +
-                                             " in the file, " + dtype_name(w.dtype) + " " + dims_text(w.dims) + " here");
+            throw Error("shape", source, std::string(what) + " tensor '" + w.name + "' is " + dtype_name(r.dtype) + " " + shape_text(r.dims) +
+                                             " in the file, " + dtype_name(w.dtype) + " " + shape_text(w.dims) + " here");
     }
     if (records.size() != want.size()) {
         std::map<std::string_view, int> wanted;

@@ -229,13 +229,6 @@ inline std::vector<std::uint64_t> torch_shape(std::vector<std::uint64_t> dims)
     return dims;
 }
 
-inline std::string shape_text(const std::vector<std::uint64_t>& d)
-{
-    std::string s = "(";
-    for (std::size_t i = 0; i < d.size(); ++i) s += (i ? ", " : "") + std::to_string(d[i]);
-    return s + ")";
-}
-
 inline std::string name_list(const std::vector<std::string>& names)
 {
     std::string s;

@@ -89,11 +89,12 @@ std::vector<TensorRef> state_refs(L& layer)
 }
 
 namespace detail {
-inline std::string dims_list(const std::vector<std::uint64_t>& dims)
+// "(2, 3)": a shape as every io/ error message prints it.
+inline std::string shape_text(const std::vector<std::uint64_t>& dims)
 {
-    std::string s;
-    for (auto d : dims) s += (s.empty() ? "" : ", ") + std::to_string(d);
-    return s;
+    std::string s = "(";
+    for (std::size_t i = 0; i < dims.size(); ++i) s += (i ? ", " : "") + std::to_string(dims[i]);
+    return s + ")";
 }
 }  // namespace detail
 
@@ -130,8 +131,8 @@ inline void restore_state(const std::vector<TensorRef>& refs, const std::vector<
         if (it == by_name.end()) throw Error("missing", source, "no tensor named '" + t.name + "'");
         const Record& r = *it->second;
         if (r.dims != t.dims || r.dtype != t.dtype || r.bytes.size() != t.bytes)
-            throw Error("shape", source, "tensor '" + t.name + "' has shape (" + detail::dims_list(r.dims) + ") dtype " + std::to_string(r.dtype) +
-                                             ", the layer expects (" + detail::dims_list(t.dims) + ") dtype " + std::to_string(t.dtype));
+            throw Error("shape", source, "tensor '" + t.name + "' has shape " + detail::shape_text(r.dims) + " dtype " + std::to_string(r.dtype) +
+                                             ", the layer expects " + detail::shape_text(t.dims) + " dtype " + std::to_string(t.dtype));
         found.push_back(&r);
     }
     for (std::size_t i = 0; i < refs.size(); ++i)
