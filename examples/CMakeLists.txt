@@ -6,11 +6,14 @@ foreach(src ${PARALLAX_EXAMPLE_SOURCES})
     target_link_libraries(${name} PRIVATE parallax::parallax)
     target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
 endforeach()
-# The navigation study shards itself over mpirun's ranks when MPI is there (it initialises MPI only
-# when mpirun started it, so the same binary runs alone as before).
+# Under mpirun the navigation study shards itself over the ranks and train_view_synthesis trains
+# data-parallel, when MPI is there (each initialises MPI only when mpirun started it, so the same
+# binary runs alone as before).
 if(TARGET parallax::mpi)
-    target_link_libraries(reproduce_navigation PRIVATE parallax::mpi)
-    target_compile_definitions(reproduce_navigation PRIVATE PARALLAX_EXAMPLES_MPI=1)
+    foreach(name reproduce_navigation train_view_synthesis)
+        target_link_libraries(${name} PRIVATE parallax::mpi)
+        target_compile_definitions(${name} PRIVATE PARALLAX_EXAMPLES_MPI=1)
+    endforeach()
 endif()
 
 # The study programs' resume (and the navigation one's shard split), end to end (seconds each), and
@@ -21,6 +24,10 @@ if(PARALLAX_BUILD_TESTS)
     add_test(NAME reproduce_view_synthesis_resume
              COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_reproduce_view_synthesis_resume.sh ${CMAKE_BINARY_DIR})
     add_test(NAME examples_bad_config COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/bad_config_test.sh ${CMAKE_CURRENT_BINARY_DIR})
+    if(TARGET parallax::mpi)  # data-parallel view synthesis on 2 ranks against 1 process, and its resume
+        add_test(NAME train_view_synthesis_mpi COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_view_synthesis_mpi.sh ${CMAKE_BINARY_DIR})
+        set_tests_properties(train_view_synthesis_mpi PROPERTIES TIMEOUT 300)
+    endif()
 endif()
 
 # Each example answers --help (exit 0, its options with defaults) and refuses a mistyped option.

@@ -70,4 +70,8 @@ Args parse(Cfg& cfg, int argc, char** argv, const About& about, bool allow_posit
     return args;
 }
 
+// Started by mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE; MPICH and Slurm PMI_SIZE): the programs that
+// can run as MPI ranks initialise MPI only then, so the same binary also runs alone as before.
+inline bool launched_by_mpirun() { return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE"); }
+
 }  // namespace cli

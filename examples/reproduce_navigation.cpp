@@ -418,11 +418,10 @@ void write_report(const StudyConfig& c, const std::vector<Setup>& setups, double
 
 }  // namespace
 
-// Under mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE; MPICH and Slurm PMI_SIZE) every rank is one shard of
-// the grid, and rank 0 gathers the ranks' result.json files (so no shared file system is needed) and
-// writes the report. Started without mpirun, the program never initialises MPI.
+// Under mpirun every rank is one shard of the grid, and rank 0 gathers the ranks' result.json files (so
+// no shared file system is needed) and writes the report. Started without mpirun, the program never
+// initialises MPI (cli::launched_by_mpirun).
 #if PARALLAX_EXAMPLES_MPI
-bool launched_by_mpirun() { return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE"); }
 
 // The result.json of every (setup, seed) run this rank finished, keyed by the run's folder under --out.
 std::string finished_runs(const StudyConfig& c, const std::vector<Setup>& setups)
@@ -515,7 +514,7 @@ int study(int argc, char** argv, [[maybe_unused]] bool mpi)
 int main(int argc, char** argv)
 {
 #if PARALLAX_EXAMPLES_MPI
-    if (launched_by_mpirun()) {
+    if (cli::launched_by_mpirun()) {
         dist::Environment env(argc, argv);
         return dist::run_ranks(dist::Communicator(), [&] { return study(argc, argv, true); });
     }

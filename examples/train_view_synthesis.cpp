@@ -6,8 +6,13 @@
 // rerun with the same out resumes exactly), samples/epoch_NNN.png (input | target | prediction),
 // loss.png and test_psnr.png (each figure also .svg), summary.json and summary.md (the scale it ran
 // at, next to the thesis's Table III).
+// Under mpirun (built with MPI) the ranks train data-parallel: each takes its share of every batch
+// (train.batch is the global batch), gradients are summed in one all-reduce per step, and rank 0
+// evaluates and writes everything (vision/view_synthesis_trainer.hpp); every rank reads --data and,
+// to resume, --out's checkpoint, so both must be on a file system all ranks see.
 //   make_stereo_dataset --size=64 --train=400 --test=80 --out=data/stereo64 --baselines=[0.5]
 //   train_view_synthesis --data=data/stereo64/baseline_0.50m --net=swin_unet --train.epochs=5 --train.warmup_epochs=1
+//   mpirun -np 2 train_view_synthesis --data=data/stereo64/baseline_0.50m --threads=1
 #include "cli.hpp"
 #include "progress.hpp"
 
@@ -21,6 +26,9 @@
 #include "parallax/nets/swin_unet.hpp"
 #include "parallax/vision/stereo_loader.hpp"
 #include "parallax/vision/view_synthesis_trainer.hpp"
+#if PARALLAX_EXAMPLES_MPI
+#include "parallax/dist/mpi.hpp"
+#endif
 
 #include <array>
 #include <chrono>
@@ -120,7 +128,7 @@ void plot_curves(const Log& log, const fs::path& out, const std::string& title)
 }
 
 template <class Net>
-int run(const TrainConfig& cfg, bool quiet)
+int run(const TrainConfig& cfg, bool quiet, const DataParallel& group)
 {
     constexpr std::size_t H = Net::in_shape::dim(0), W = Net::in_shape::dim(1);
     ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
@@ -130,25 +138,32 @@ int run(const TrainConfig& cfg, bool quiet)
     Rng init = Rng(cfg.seed).split(100);
     net->init(init);
     vision::ViewSynthesisTrainer trainer(*net, cfg.train, train.size(), cfg.seed, &pool);
+    PARALLAX_ASSERT(std::size_t(group.size) <= cfg.train.batch, "train_view_synthesis: more MPI ranks than pairs in a batch (train.batch)");
+    trainer.distribute(group);
+    const bool writer = group.root();  // rank 0 evaluates and writes; the other ranks only train
     const fs::path ckpt = fs::path(cfg.out) / "checkpoint.bin";
     Log log{fs::path(cfg.out) / "log.jsonl", {}};
     if (cfg.resume && fs::exists(ckpt)) {
         trainer.load(ckpt);
-        std::printf("resumed from %s at step %llu\n", ckpt.c_str(), (unsigned long long)trainer.step());
+        if (writer) std::printf("resumed from %s at step %llu\n", ckpt.c_str(), (unsigned long long)trainer.step());
     }
-    log.load(trainer.step());
-    // Only now, with the resume check passed, does the run write into out.
-    fs::create_directories(fs::path(cfg.out) / "samples");
-    io::save_config(cfg, fs::path(cfg.out) / "config.json");
+    if (writer) {
+        log.load(trainer.step());
+        // Only now, with the resume check passed, does the run write into out.
+        fs::create_directories(fs::path(cfg.out) / "samples");
+        io::save_config(cfg, fs::path(cfg.out) / "config.json");
+    }
     const std::uint64_t limit = cfg.max_steps ? std::min<std::uint64_t>(cfg.max_steps, trainer.total_steps()) : trainer.total_steps();
-    std::printf("%s/%s at %zux%zu: %zu parameters, %zu train / %zu test pairs (%s), %zu steps per epoch, %llu steps, %zu threads\n",
-                cfg.net.c_str(), cfg.preset.c_str(), H, W, parameter_count(*net), train.size(), test.size(), cfg.data.c_str(),
-                trainer.steps_per_epoch(), (unsigned long long)limit, pool.size());
+    if (writer)
+        std::printf("%s/%s at %zux%zu: %zu parameters, %zu train / %zu test pairs (%s), %zu steps per epoch, %llu steps, %zu threads x %d ranks\n",
+                    cfg.net.c_str(), cfg.preset.c_str(), H, W, parameter_count(*net), train.size(), test.size(), cfg.data.c_str(),
+                    trainer.steps_per_epoch(), (unsigned long long)limit, pool.size(), group.size);
 
     vision::ViewSynthesisMetrics metrics;
-    Progress bar(stderr, limit, {.quiet = quiet}, trainer.step());
+    Progress bar(stderr, limit, {.quiet = quiet || !writer}, trainer.step());
     const std::string title = cfg.net + " (" + cfg.preset + ", " + cfg.resolution + ")";
     auto evaluate = [&](std::size_t epoch) {  // PSNR/SSIM on the test split, and a grid of the first predictions
+        if (!writer) return;
         const std::size_t ns = std::min(cfg.samples, test.size());
         io::ImageGrid sheet{.title = "epoch " + std::to_string(epoch) + ", " + title + ": test pairs", .columns = 3,
                             .scale = std::max<std::size_t>(1, 256 / std::max(H, W))};
@@ -189,7 +204,7 @@ int run(const TrainConfig& cfg, bool quiet)
             std::snprintf(extra, sizeof extra, "loss %.5f  %.1f images/s", s.loss, ips);
             bar.show(t, extra);
         }
-        if (t % cfg.log_every == 0 || t == limit) {
+        if (writer && (t % cfg.log_every == 0 || t == limit)) {
             log.add({{"step", t}, {"epoch", trainer.epoch()}, {"loss", window / double(in_window)}, {"lr", s.lr}, {"images_per_s", ips}});
             window = 0, in_window = 0;
         }
@@ -198,6 +213,7 @@ int run(const TrainConfig& cfg, bool quiet)
     }
     if (first == limit) evaluate(trainer.epoch());  // nothing left to train: evaluate what the checkpoint holds
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!writer) return 0;
 
     // Summary: the scale of this run next to the thesis's, JSON and markdown.
     const TableRow* row = nullptr;
@@ -211,7 +227,7 @@ int run(const TrainConfig& cfg, bool quiet)
     for (int d = 0; d < 3; ++d) thesis.push_back({{"set", table3_sets[d]}, {"lpips", row->v[d][0]}, {"ssim", row->v[d][1]}, {"psnr", row->v[d][2]}});
     const io::Json summary = {{"program", "train_view_synthesis"}, {"net", cfg.net}, {"preset", cfg.preset}, {"resolution", cfg.resolution},
                               {"parameters", parameter_count(*net)}, {"scale", scale}, {"data", cfg.data}, {"baseline_m", folder.info(0).baseline},
-                              {"threads", pool.size()}, {"steps", trainer.step()}, {"seconds_this_session", secs},
+                              {"threads", pool.size()}, {"mpi_ranks", group.size}, {"steps", trainer.step()}, {"seconds_this_session", secs},
                               {"test", {{"psnr", metrics.psnr}, {"ssim", metrics.ssim}, {"lpips", nullptr}, {"images", metrics.images},
                                         {"mode", cfg.eval.train_mode ? "train (the thesis code's)" : "inference"}}},
                               {"lpips_note", "not computed: VGG16/LPIPS weights cannot be downloaded here (Decision 10)"},
@@ -234,43 +250,59 @@ int run(const TrainConfig& cfg, bool quiet)
 }
 
 template <class Image>
-int run_net(const TrainConfig& cfg, bool quiet)
+int run_net(const TrainConfig& cfg, bool quiet, const DataParallel& group)
 {
     const std::string k = cfg.net + "/" + cfg.preset;
-    if (k == "swin_unet/cpu") return run<SwinUNetCpu<Image>>(cfg, quiet);
-    if (k == "swin_unet/paper") return run<SwinUNetPaper<Image>>(cfg, quiet);
-    if (k == "swin_ed/cpu") return run<SwinEncoderDecoderCpu<Image>>(cfg, quiet);
-    if (k == "swin_ed/paper") return run<SwinEncoderDecoderPaper<Image>>(cfg, quiet);
-    if (k == "cnn_unet/cpu") return run<CnnUNetCpu<Image>>(cfg, quiet);
-    if (k == "cnn_unet/paper") return run<CnnUNetPaper<Image>>(cfg, quiet);
-    if (k == "cnn_ed/cpu") return run<CnnEncoderDecoderCpu<Image>>(cfg, quiet);
-    if (k == "cnn_ed/paper") return run<CnnEncoderDecoderPaper<Image>>(cfg, quiet);
+    if (k == "swin_unet/cpu") return run<SwinUNetCpu<Image>>(cfg, quiet, group);
+    if (k == "swin_unet/paper") return run<SwinUNetPaper<Image>>(cfg, quiet, group);
+    if (k == "swin_ed/cpu") return run<SwinEncoderDecoderCpu<Image>>(cfg, quiet, group);
+    if (k == "swin_ed/paper") return run<SwinEncoderDecoderPaper<Image>>(cfg, quiet, group);
+    if (k == "cnn_unet/cpu") return run<CnnUNetCpu<Image>>(cfg, quiet, group);
+    if (k == "cnn_unet/paper") return run<CnnUNetPaper<Image>>(cfg, quiet, group);
+    if (k == "cnn_ed/cpu") return run<CnnEncoderDecoderCpu<Image>>(cfg, quiet, group);
+    if (k == "cnn_ed/paper") return run<CnnEncoderDecoderPaper<Image>>(cfg, quiet, group);
     throw io::Error("unknown_key", "config", "net/preset '" + k + "': net is swin_unet, swin_ed, cnn_unet or cnn_ed; preset cpu or paper");
 }
 
-int main(int argc, char** argv)
-try {
+int train(int argc, char** argv, const DataParallel& group)
+{
     auto cfg = io::config_from_string<TrainConfig>(embedded_config);
     const bool quiet = cli::parse(cfg, argc, argv,
                                   {"train_view_synthesis",
                                    "trains a view-synthesis net (swin_unet, swin_ed, cnn_unet, cnn_ed; cpu or paper preset) on a stereo\n"
                                    "dataset folder (thesis Table III), bidirectionally; writes log.jsonl, checkpoint.bin (a re-run resumes),\n"
                                    "samples/epoch_NNN.png (input | target | prediction), loss.png, test_psnr.png (each also .svg),\n"
-                                   "summary.json and summary.md to --out.",
-                                   "train_view_synthesis --data=data/stereo64/baseline_0.50m --net=swin_unet --train.epochs=5 --train.warmup_epochs=1"})
+                                   "summary.json and summary.md to --out. Under mpirun -np N the N ranks train data-parallel\n"
+                                   "(train.batch is the global batch; --data and --out on a file system every rank sees).",
+                                   "train_view_synthesis --data=data/stereo64/baseline_0.50m --net=swin_unet --train.epochs=5 --train.warmup_epochs=1\n"
+                                   "mpirun -np 2 train_view_synthesis --data=data/stereo64/baseline_0.50m --threads=1"})
                            .quiet;
-    if (cfg.resolution == "64x64") return run_net<Shape<64, 64, 3>>(cfg, quiet);
+    if (cfg.resolution == "64x64") return run_net<Shape<64, 64, 3>>(cfg, quiet, group);
     // Each size is 8 more instantiations of the nets (minutes of compile time): the thesis's
     // Table III sizes are built with -DPARALLAX_VS_ALL_SIZES=1 (e.g. CXXFLAGS at configure time).
 #if defined(PARALLAX_VS_ALL_SIZES)
-    if (cfg.resolution == "224x224") return run_net<Shape<224, 224, 3>>(cfg, quiet);
-    if (cfg.resolution == "128x384") return run_net<Shape<128, 384, 3>>(cfg, quiet);
+    if (cfg.resolution == "224x224") return run_net<Shape<224, 224, 3>>(cfg, quiet, group);
+    if (cfg.resolution == "128x384") return run_net<Shape<128, 384, 3>>(cfg, quiet, group);
     throw io::Error("unknown_key", "config", "resolution '" + cfg.resolution + "': compiled sizes are 64x64, 224x224 and 128x384");
 #else
     throw io::Error("unknown_key", "config", "resolution '" + cfg.resolution +
                                                  "': this build has 64x64 only; rebuild with -DPARALLAX_VS_ALL_SIZES=1 for 224x224 and 128x384");
 #endif
-} catch (const std::exception& e) {
-    std::fprintf(stderr, "\ntrain_view_synthesis: %s\n", e.what());
-    return 1;
+}
+
+int main(int argc, char** argv)
+{
+#if PARALLAX_EXAMPLES_MPI
+    if (cli::launched_by_mpirun()) {  // a failing rank ends the job with its message (dist::run_ranks)
+        dist::Environment env(argc, argv);
+        const dist::Communicator world;
+        return dist::run_ranks(world, [&] { return train(argc, argv, dist::data_parallel(world)); });
+    }
+#endif
+    try {
+        return train(argc, argv, DataParallel{});
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "\ntrain_view_synthesis: %s\n", e.what());
+        return 1;
+    }
 }

@@ -12,6 +12,7 @@
 #include "parallax/config.hpp"
 #include "parallax/core/check.hpp"
 #include "parallax/core/context.hpp"
+#include "parallax/core/data_parallel.hpp"
 #include "parallax/core/eigen_map.hpp"
 #include "parallax/core/gemm.hpp"
 #include "parallax/core/kernels.hpp"

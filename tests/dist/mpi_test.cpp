@@ -5,16 +5,23 @@
 // `mpi_test --abort-demo` is the failing-rank program of tests/dist/abort_test.sh: rank 1 throws inside
 // run_ranks while rank 0 waits in a barrier, and the job must end with rank 1's message.
 #include "parallax/dist/mpi.hpp"
+#include "parallax/vision/view_synthesis_trainer.hpp"
+
+#include "../vision/tiny_vs_net.hpp"
 
 #define DOCTEST_CONFIG_IMPLEMENT
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 using parallax::dist::Communicator;
 
@@ -77,10 +84,11 @@ TEST_CASE("broadcast: buffers, vectors that the receivers resize, strings")
     CHECK(s == R"({"setup": "view_synthesis", "seed": 3})");
 }
 
-TEST_CASE("all_reduce_sum: the rank-ordered sum, bit for bit on every rank, across the 1 Mi-element pieces")
+TEST_CASE("all_reduce_sum: the rank-ordered sum, bit for bit on every rank, across pieces and padded chunks")
 {
     Communicator world;
-    const std::size_t n = (std::size_t(1) << 20) + 3;  // two pieces, the second of 3 elements
+    // Pieces are 1 Mi elements per rank: two pieces, the second of 3 elements (chunks padded when size > 1).
+    const std::size_t n = (std::size_t(world.size()) << 20) + 3;
     std::vector<float> x(n);
     for (std::size_t i = 0; i < n; ++i) x[i] = input(world.rank(), i);
     world.all_reduce_sum(x.data(), x.size());
@@ -131,6 +139,125 @@ TEST_CASE("an MPI error is a parallax::dist::Error with MPI's own message, and t
     }
     world.barrier();  // the communicator still works
     CHECK(world.all_reduce_sum(1.0) == double(world.size()));
+}
+
+namespace {
+namespace vs = parallax::vision;
+using parallax::Rng;
+constexpr std::size_t side = 8;
+using Pairs = parallax::test::MemoryPairs<side>;
+
+vs::ViewSynthesisTrainOptions dp_options()
+{
+    vs::ViewSynthesisTrainOptions o;
+    o.batch = 6;  // shares of 3 + 3 on 2 ranks, 2 + 2 + 2 on 3
+    o.epochs = 3;
+    o.warmup_epochs = 1;
+    o.adamw.lr = 1e-2;
+    o.warmup_lr = 1e-3;
+    o.min_lr = 1e-4;
+    return o;
+}
+
+template <class Net>
+std::vector<float> state_of(Net& net)
+{
+    std::vector<float> out;
+    net.visit_parameters([&](std::string_view, auto& p) { out.insert(out.end(), p.value.begin(), p.value.end()); });
+    net.visit_buffers([&](std::string_view, auto& t) { out.insert(out.end(), t.begin(), t.end()); });
+    return out;
+}
+
+// `steps` steps from the same seed, distributed over `world` or (world == nullptr) in this process alone.
+template <class Net>
+std::vector<float> train(const Communicator* world, std::size_t steps, std::vector<double>* losses = nullptr)
+{
+    const Pairs data(12);
+    Net net;
+    Rng init(3);
+    net.init(init);
+    vs::ViewSynthesisTrainer trainer(net, dp_options(), data.size(), 11);
+    if (world) trainer.distribute(parallax::dist::data_parallel(*world));
+    while (trainer.step() < steps) {
+        const auto s = trainer.train_step(data);
+        if (losses) losses->push_back(s.loss);
+    }
+    return state_of(net);
+}
+
+// Every rank holds rank 0's bits.
+bool same_on_every_rank(const Communicator& world, const std::vector<float>& x)
+{
+    std::vector<float> root = x;
+    world.broadcast(root);
+    const int same = root.size() == x.size() && std::memcmp(root.data(), x.data(), x.size() * sizeof(float)) == 0;
+    return world.all_reduce_sum(double(same)) == double(world.size());
+}
+}  // namespace
+
+TEST_CASE("data parallel view synthesis: the ranks' shares make the one-process step, to the order of the additions")
+{
+    // A net whose samples meet only in the loss (no BatchNorm), flips and jitter on: each rank augments
+    // its share with the pairs' global positions, so the batch is the one-process batch and only the
+    // order in which the per-pair gradients are added differs (the ranks' sums, then their sum).
+    using Net = parallax::test::TinyVsNet<side, side, float, false>;
+    Communicator world;
+    std::vector<double> one_loss, dp_loss;
+    const auto one = train<Net>(nullptr, 8, &one_loss);
+    const auto dp = train<Net>(&world, 8, &dp_loss);
+    CHECK(same_on_every_rank(world, dp));
+    REQUIRE(one.size() == dp.size());
+    REQUIRE(one_loss.size() == dp_loss.size());
+    double worst_loss = 0, worst = 0, moved = 0;
+    for (std::size_t i = 0; i < one_loss.size(); ++i) worst_loss = std::max(worst_loss, std::abs(one_loss[i] - dp_loss[i]) / one_loss[i]);
+    const auto start = [] {
+        Net net;
+        Rng init(3);
+        net.init(init);
+        return state_of(net);
+    }();
+    for (std::size_t i = 0; i < one.size(); ++i) worst = std::max(worst, double(std::abs(one[i] - dp[i]))), moved = std::max(moved, double(std::abs(one[i] - start[i])));
+    CHECK(worst_loss <= 1e-6);  // float rounding of the loss's sum (the reported loss is summed as float)
+    CHECK(worst <= 1e-6);       // 8 AdamW steps of lr <= 1e-2 from gradients that differ in their last bits
+    CHECK(moved >= 1e-2);       // and the parameters did move: the comparison is not of two untouched nets
+}
+
+TEST_CASE("data parallel view synthesis: BatchNorm's running statistics are rank 0's on every rank, and a resumed run is exact")
+{
+    using Net = parallax::test::TinyVsNet<side, side>;
+    Communicator world;
+    const auto whole = train<Net>(&world, 7);
+    CHECK(same_on_every_rank(world, whole));
+
+    // Stopped after 3 steps (rank 0 writes the checkpoint), then fresh nets on every rank load it and go on.
+    std::string dir = world.root() ? (std::filesystem::temp_directory_path() / ("parallax_dp_" + std::to_string(::getpid()))).string() : "";
+    world.broadcast(dir);
+    const std::filesystem::path ckpt = std::filesystem::path(dir) / "checkpoint.bin";
+    if (world.root()) std::filesystem::create_directories(dir);
+    const Pairs data(12);
+    {
+        Net net;
+        Rng init(3);
+        net.init(init);
+        vs::ViewSynthesisTrainer trainer(net, dp_options(), data.size(), 11);
+        trainer.distribute(parallax::dist::data_parallel(world));
+        while (trainer.step() < 3) trainer.train_step(data);
+        trainer.save(ckpt);
+    }
+    world.barrier();
+    Net net;  // another initialisation: everything must come from the checkpoint
+    Rng init(99);
+    net.init(init);
+    vs::ViewSynthesisTrainer trainer(net, dp_options(), data.size(), 11);
+    trainer.distribute(parallax::dist::data_parallel(world));
+    trainer.load(ckpt);
+    CHECK(trainer.step() == 3);
+    while (trainer.step() < 7) trainer.train_step(data);
+    const auto resumed = state_of(net);
+    CHECK(resumed.size() == whole.size());
+    CHECK(std::memcmp(resumed.data(), whole.data(), whole.size() * sizeof(float)) == 0);
+    world.barrier();
+    if (world.root()) std::filesystem::remove_all(dir);
 }
 
 int main(int argc, char** argv)

@@ -85,6 +85,11 @@ TEST_CASE("DropPath: the noise depends on the seed and the call order, not on th
     dropout_checks::check_noise_is_seeded<DropPathLayer<Shape<64, 16>, float>>(0.5f, 33);
 }
 
+TEST_CASE("DropPath: a data-parallel shard (Context::first_sample) draws the whole batch's noise for its samples")
+{
+    dropout_checks::check_shard_draws_the_batch_noise<DropPathLayer<Shape<64, 16>, float>>(0.5f, 12, 5, 4);
+}
+
 TEST_CASE("DropPath: gradients match finite differences (train and eval)")
 {
     Rng rng(4);

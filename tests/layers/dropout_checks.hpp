@@ -38,6 +38,36 @@ void check_noise_is_seeded(float rate, std::size_t batch)
     CHECK(differs);
 }
 
+// A shard of the batch (samples [first, first + n) of it, Context::first_sample = first) draws the
+// whole batch's noise for those samples: data-parallel ranks together drop what one process would.
+template <class L>
+void check_shard_draws_the_batch_noise(float rate, std::size_t batch, std::size_t first, std::size_t n)
+{
+    using namespace parallax;
+    Rng rng(5);
+    L l;
+    l.rate = rate;
+    Tensor<typename L::in_shape, float> x(batch), y, part(n), y_part;
+    fill_normal(x, rng, 0.f, 1.f);
+    for (std::size_t b = 0; b < n; ++b)
+        for (std::size_t i = 0; i < L::in_shape::size; ++i) part.sample(b)[i] = x.sample(first + b)[i];
+    typename L::Cache c;
+    Context whole{Mode::train, nullptr, Rng(6)}, shard{Mode::train, nullptr, Rng(6)};
+    shard.first_sample = first;
+    l.forward(x, y, c, whole);
+    l.forward(part, y_part, c, shard);
+    bool same = true;
+    for (std::size_t b = 0; b < n; ++b)
+        for (std::size_t i = 0; i < L::in_shape::size; ++i) same = same && y_part.sample(b)[i] == y.sample(first + b)[i];
+    CHECK(same);
+    Context unshifted{Mode::train, nullptr, Rng(6)};  // without the offset the shard draws samples 0.. instead
+    l.forward(part, y_part, c, unshifted);
+    bool differs = false;
+    for (std::size_t b = 0; b < n; ++b)
+        for (std::size_t i = 0; i < L::in_shape::size; ++i) differs = differs || y_part.sample(b)[i] != y.sample(first + b)[i];
+    CHECK(differs);
+}
+
 // A save/load round trip writes no tensor and leaves the (run-time) rate alone.
 template <class L>
 void check_nothing_to_store()

@@ -87,6 +87,11 @@ TEST_CASE("Dropout: the noise depends on the seed and the call order, not on the
     dropout_checks::check_noise_is_seeded<DropoutLayer<Shape<32, 32, 8>, float>>(0.4f, 9);
 }
 
+TEST_CASE("Dropout: a data-parallel shard (Context::first_sample) draws the whole batch's noise for its samples")
+{
+    dropout_checks::check_shard_draws_the_batch_noise<DropoutLayer<Shape<32, 32, 8>, float>>(0.5f, 12, 5, 4);
+}
+
 TEST_CASE("Dropout: gradients match finite differences (train and eval)")
 {
     Rng rng(4);

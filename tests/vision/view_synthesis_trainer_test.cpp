@@ -16,29 +16,7 @@ constexpr std::size_t side = 16;
 using Net = test::TinyVsNet<side, side>;
 using Img = Shape<side, side, 3>;
 
-// In-memory pairs: the right image is the left one shifted one pixel, plus a tint, so there is something to learn.
-struct MemoryPairs {
-    Tensor<Img> left, right;
-    explicit MemoryPairs(std::size_t n, std::uint64_t seed = 9) : left(n), right(n)
-    {
-        Rng rng(seed);
-        fill_uniform(left, rng, 0.f, 1.f);
-        for (std::size_t k = 0; k < n; ++k)
-            for (std::size_t y = 0; y < side; ++y)
-                for (std::size_t x = 0; x < side; ++x)
-                    for (std::size_t c = 0; c < 3; ++c) right(k, y, x, c) = 0.8f * left(k, y, (x + 1) % side, c) + 0.1f;
-    }
-    std::size_t size() const { return left.batch(); }
-    void load_batch(std::span<const std::size_t> ks, Tensor<Img>& l, Tensor<Img>& r, ThreadPool*) const
-    {
-        l.resize(ks.size());
-        r.resize(ks.size());
-        for (std::size_t b = 0; b < ks.size(); ++b) {
-            std::copy_n(left.sample(ks[b]), Img::size, l.sample(b));
-            std::copy_n(right.sample(ks[b]), Img::size, r.sample(b));
-        }
-    }
-};
+using MemoryPairs = test::MemoryPairs<side>;
 
 vision::ViewSynthesisTrainOptions small_options()
 {

@@ -3,20 +3,21 @@
 //
 // `Environment` initialises and finalises MPI (as boost::mpi::environment); `Communicator` has rank and
 // size, broadcast, all-reduce (sum and mean of float or double buffers, in place), gather of small
-// strings (JSON results) and abort. Every MPI error becomes a parallax::dist::Error carrying MPI's own
+// strings (JSON results) and abort; `data_parallel(comm)` hands the group to the trainers. Every MPI error becomes a parallax::dist::Error carrying MPI's own
 // error string (the communicators return errors instead of aborting), and `run_ranks` ends the whole
 // job with MPI_Abort when any rank throws, so a failed rank never leaves the others waiting.
 //
-// Reproducibility: `all_reduce_sum` adds the ranks' buffers in rank order (0 + 1 + 2 ...) on rank 0 and
-// broadcasts the result, so every rank holds the same bits and the same ranks give the same numbers
-// whatever algorithm the MPI library picks (MPI_Allreduce does not promise an order). It moves twice the
-// bytes of a ring all-reduce; `native = true` uses MPI_Allreduce instead, for speed when bits may differ.
+// Reproducibility: `all_reduce_sum` adds the ranks' buffers in rank order (0 + 1 + 2 ...), each chunk of
+// the buffer on one rank (a reduce-scatter and an all-gather), so every rank holds the same bits and the
+// same ranks give the same numbers whatever algorithm the MPI library picks (MPI_Allreduce does not
+// promise an order). It moves a ring all-reduce's bytes; `native = true` uses MPI_Allreduce instead.
 //   parallax::dist::Environment env(argc, argv);
 //   parallax::dist::Communicator world;
 //   return parallax::dist::run_ranks(world, [&] { world.all_reduce_mean(grads.data(), grads.size()); ... });
 #pragma once
 
 #include "parallax/config.hpp"
+#include "parallax/core/data_parallel.hpp"
 
 // The C API only: Open MPI and MPICH otherwise pull their deprecated C++ bindings into every C++ TU
 // (and with them warnings in -Wextra builds).
@@ -160,19 +161,28 @@ public:
             });
             return;
         }
-        // Gathered a piece at a time so that rank 0 holds size x piece, not size x n.
-        constexpr std::size_t piece = std::size_t(1) << 20;
-        std::vector<T> all(root() ? std::size_t(size_) * std::min(piece, n) : 0);
+        // Reduce-scatter then all-gather, both by hand so that the order is ours: the buffer is cut into
+        // one chunk per rank, MPI_Alltoall brings every rank's copy of chunk r to rank r, which adds them
+        // in rank order, and MPI_Allgather hands the summed chunks to everyone. Every element is added in
+        // the same order on one rank, so all ranks get the same bits, and each rank sends and receives
+        // 2 (size - 1) / size of the buffer (a ring all-reduce's volume), not size times it on rank 0.
+        // Pieces of at most 1 Mi elements per rank keep the scratch (2 pieces) small and the counts in int.
+        const std::size_t ranks = std::size_t(size_), piece = ranks << 20;
+        std::vector<T> send, recv, mine;
         for (std::size_t at = 0; at < n; at += piece) {
-            const std::size_t m = std::min(piece, n - at);
-            check(MPI_Gather(data + at, int(m), detail::datatype<T>(), all.data(), int(m), detail::datatype<T>(), 0, comm_), "MPI_Gather");
-            if (root())
-                for (std::size_t i = 0; i < m; ++i) {
-                    T s = all[i];
-                    for (int r = 1; r < size_; ++r) s += all[std::size_t(r) * m + i];
-                    data[at + i] = s;
-                }
-            broadcast(data + at, m, 0);
+            const std::size_t m = std::min(piece, n - at), c = (m + ranks - 1) / ranks;
+            send.assign(ranks * c, T(0));
+            std::copy_n(data + at, m, send.begin());
+            recv.resize(ranks * c);
+            mine.resize(c);
+            check(MPI_Alltoall(send.data(), int(c), detail::datatype<T>(), recv.data(), int(c), detail::datatype<T>(), comm_), "MPI_Alltoall");
+            for (std::size_t i = 0; i < c; ++i) {
+                T sum = recv[i];
+                for (std::size_t r = 1; r < ranks; ++r) sum += recv[r * c + i];
+                mine[i] = sum;
+            }
+            check(MPI_Allgather(mine.data(), int(c), detail::datatype<T>(), send.data(), int(c), detail::datatype<T>(), comm_), "MPI_Allgather");
+            std::copy_n(send.begin(), m, data + at);
         }
     }
     template <class T>
@@ -223,6 +233,19 @@ private:
     MPI_Comm comm_;
     int rank_ = 0, size_ = 1;
 };
+
+// The group of `comm` as the data-parallel trainers take it (core/data_parallel.hpp): the rank-ordered
+// sum above (every rank the same bits) and a byte broadcast from rank 0. Holds a copy of the handle;
+// the communicator must outlive the trainers that use it.
+inline DataParallel data_parallel(const Communicator& comm)
+{
+    DataParallel dp;
+    dp.rank = comm.rank();
+    dp.size = comm.size();
+    dp.sum = [comm](float* data, std::size_t n) { comm.all_reduce_sum(data, n); };
+    dp.broadcast = [comm](void* data, std::size_t n) { comm.broadcast(static_cast<std::uint8_t*>(data), n); };
+    return dp;
+}
 
 // Runs f() on this rank and returns its exit code (0 when f returns void); an exception on any rank
 // prints its message and aborts the whole job, so no rank hangs in a collective.

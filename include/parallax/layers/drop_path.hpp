@@ -3,7 +3,7 @@
 // Shape-preserving, any rank. timm 0.4.12 semantics (SPEC §1.1): per sample keep = 1 - rate,
 // mask = floor(keep + U[0, 1)), y = x / keep * mask; the identity when rate == 0 or in eval mode
 // (Huang et al. 2016). Each train forward takes ctx.next_rng() (even at rate 0) and draws sample b's
-// U from its split(b), so the noise depends on the seed and the call order, never on the thread count.
+// U from its split(ctx.first_sample + b), so the noise depends on the seed and the call order, never on the thread count.
 //   parallax::DropPath::bind<parallax::Shape<1024, 96>> dp;
 //   dp.rate = 0.0142857f;   // run-time: Swin's linspace(0, 0.1, 8) schedule
 #pragma once
@@ -41,12 +41,13 @@ struct DropPathLayer {
         cache.active = noise.has_value();
         if (!noise) return;
         const Rng call = *noise;
+        const std::uint64_t first = ctx.first_sample;
         cache.keep = T(1) - T(rate);
         cache.mask.resize(x.batch());
         const T keep = cache.keep;
         parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
             for (std::size_t b = b0; b < b1; ++b) {
-                Rng r = call.split(b);
+                Rng r = call.split(first + b);
                 const T m = std::floor(keep + T(r.uniform()));
                 cache.mask[b] = m;
                 const T* xs = x.sample(b);

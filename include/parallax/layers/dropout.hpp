@@ -38,12 +38,13 @@ struct DropoutLayer {
         cache.active = noise.has_value();
         if (!noise) return;
         const Rng call = *noise;
+        const std::uint64_t first = ctx.first_sample;
         cache.mask.resize(x.batch());
         const float keep = 1.f - rate;
         const T scale = rate >= 1.f ? T(0) : T(1) / T(keep);
         parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
             for (std::size_t b = b0; b < b1; ++b) {
-                Rng r = call.split(b);
+                Rng r = call.split(first + b);
                 T* m = cache.mask.sample(b);
                 for (std::size_t i = 0; i < InShape::size; ++i) m[i] = r.uniform() < keep ? scale : T(0);
                 kernels::mul(x.sample(b), static_cast<const T*>(m), y.sample(b), InShape::size);

@@ -8,12 +8,22 @@
 // as main.py does, forward, loss (Smooth L1 by default), backward, AdamW on decay / no-decay groups.
 // Everything random is a function of (seed, step), so a run resumed from a checkpoint (model, AdamW
 // state, RNG, counters) gives the same numbers as one that never stopped, at the same thread count.
+//
+// Data parallel (`distribute`, core/data_parallel.hpp): the step's batch is shared out across the
+// group, each rank loads, augments and runs only its share (noise drawn per global pair), gradients
+// are summed in one all-reduce of a flat buffer, and every rank takes the same AdamW step. The result
+// is the one-process step up to the order of the gradient additions, except for BatchNorm, whose batch
+// statistics are each rank's own (PyTorch DDP without SyncBatchNorm); its running statistics are
+// rank 0's, broadcast after every step (DDP's broadcast_buffers). Rank 0 alone writes checkpoints;
+// every rank loads the same file.
 //   parallax::vision::ViewSynthesisTrainer trainer(net, options, train.size(), seed, &pool);
+//   trainer.distribute(parallax::dist::data_parallel(world));   // optional: under mpirun
 //   while (trainer.step() < trainer.total_steps()) trainer.train_step(train);   // train: a StereoLoader
 #pragma once
 
 #include "parallax/config.hpp"
 #include "parallax/core/context.hpp"
+#include "parallax/core/data_parallel.hpp"
 #include "parallax/core/random.hpp"
 #include "parallax/core/tensor.hpp"
 #include "parallax/core/thread_pool.hpp"
@@ -34,6 +44,7 @@
 #include <numeric>
 #include <span>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 namespace parallax::vision {
@@ -104,6 +115,24 @@ public:
     const optim::WarmupCosineLr& schedule() const noexcept { return schedule_; }
     optim::AdamW<T>& optimizer() noexcept { return opt_; }
     Net& net() noexcept { return net_; }
+    const DataParallel& group() const noexcept { return dp_; }
+
+    // Trains as one rank of `dp` from here on, starting from rank 0's parameters and buffers (broadcast
+    // now, so every rank starts from the same bits). Each rank needs at least one pair of the batch.
+    void distribute(DataParallel dp)
+    {
+        dp.validate();
+        PARALLAX_ASSERT(std::size_t(dp.size) <= o_.batch, "parallax::vision::ViewSynthesisTrainer::distribute: more ranks than pairs in a batch");
+        PARALLAX_ASSERT((!dp.distributed() || std::is_same_v<T, float>), "parallax::vision::ViewSynthesisTrainer::distribute: float nets only");
+        dp_ = std::move(dp);
+        buffers_.clear();
+        if (!dp_.distributed()) return;
+        const auto refs = io::state_refs(net_);
+        for (std::size_t i = 0; i < refs.size(); ++i) {
+            dp_.broadcast(refs[i].data, refs[i].bytes);
+            if (i >= opt_.params().size()) buffers_.push_back(refs[i]);  // parameters first, then buffers
+        }
+    }
 
     // Training-set positions of step t's batch: epoch t / N's permutation, batch t % N, wrapping at its end.
     std::vector<std::size_t> batch_indices(std::uint64_t t) const
@@ -121,24 +150,29 @@ public:
         return out;
     }
 
-    // Loads the next batch from `data` (anything with load_batch(indices, left, right, pool)) and trains on it.
+    // Loads the next batch (this rank's share of it) from `data` (anything with load_batch(indices,
+    // left, right, pool)) and trains on it.
     template <class Loader>
     StepResult train_step(const Loader& data)
     {
         const auto ks = batch_indices(step_);
-        data.load_batch(std::span<const std::size_t>(ks), left_, right_, pool_);
+        const auto [first, last] = dp_.share(ks.size());
+        data.load_batch(std::span<const std::size_t>(ks.data() + first, last - first), left_, right_, pool_);
         return train_step(left_, right_);
     }
 
-    // One step on a loaded batch; left and right are augmented in place.
+    // One step on a loaded batch (distributed: this rank's share of it); left and right are augmented in place.
     StepResult train_step(Images& left, Images& right)
     {
         PARALLAX_ASSERT(left.batch() == right.batch() && left.batch() > 0,
                         "parallax::vision::ViewSynthesisTrainer: left and right must hold the same non-empty batch");
+        const auto [first, last] = dp_.share(o_.batch);
+        PARALLAX_ASSERT(!dp_.distributed() || left.batch() == last - first,
+                        "parallax::vision::ViewSynthesisTrainer: a distributed step takes this rank's share of the batch");
         const Rng r = rng_.split(1).split(step_);
         const Rng r_aug = r.split(0);
-        parallel_for(pool_, left.batch(), [&](std::size_t b0, std::size_t b1) {
-            for (std::size_t b = b0; b < b1; ++b) o_.augment(left, right, b, r_aug.split(b));
+        parallel_for(pool_, left.batch(), [&, first = first](std::size_t b0, std::size_t b1) {
+            for (std::size_t b = b0; b < b1; ++b) o_.augment(left, right, b, r_aug.split(first + b));
         });
         if (o_.graft.enabled) o_.graft(left, right, r.split(3));
         StepResult s;
@@ -149,19 +183,31 @@ public:
         s.lr = schedule_(step_);
         opt_.set_lr(s.lr);
         Context ctx{Mode::train, pool_, r.split(2)};
+        ctx.first_sample = first;
         const T dir = T(s.direction);
         net_.forward(input, dir, pred_, cache_, ctx);
         s.loss = o_.loss(pred_, target, &dpred_);
         net_.backward(input, dir, pred_, dpred_, cache_, ctx);
+        if constexpr (std::is_same_v<T, float>)
+            if (dp_.distributed()) {  // the loss and the gradients are means over this share: weight them by its size
+                const float w = float(left.batch()) / float(o_.batch);
+                opt_.params().all_reduce_grads(dp_, w, flat_);
+                float loss = float(s.loss) * w;
+                dp_.sum(&loss, 1);
+                s.loss = loss;
+            }
         opt_.step();
         opt_.zero_grad();
+        for (const auto& b : buffers_) dp_.broadcast(b.data, b.bytes);
         ++step_;
         return s;
     }
 
     // Model (parameters and buffers), AdamW state, RNG and counters; atomic. `metadata` is stored as given.
+    // Distributed, rank 0 writes and the others return (every rank holds the same state).
     void save(const std::filesystem::path& path, io::Json metadata = io::Json::object())
     {
+        if (!dp_.root()) return;
         io::CheckpointExtras x;
         metadata["step"] = step_;
         x.metadata = std::move(metadata);
@@ -203,6 +249,9 @@ private:
     mutable std::size_t perm_epoch_ = std::size_t(-1);
     Images left_, right_, pred_, dpred_;
     typename Net::Cache cache_;
+    DataParallel dp_;                    // one process unless distribute() was called
+    std::vector<io::TensorRef> buffers_;  // distributed: the net's buffers, broadcast from rank 0 after each step
+    std::vector<T> flat_;                 // distributed: the gradients, flat
 };
 
 struct ViewSynthesisEvalOptions {
