@@ -6,11 +6,11 @@ foreach(src ${PARALLAX_EXAMPLE_SOURCES})
     target_link_libraries(${name} PRIVATE parallax::parallax)
     target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
 endforeach()
-# Under mpirun the navigation study shards itself over the ranks and train_view_synthesis trains
-# data-parallel, when MPI is there (each initialises MPI only when mpirun started it, so the same
+# Under mpirun the navigation study shards itself over the ranks and train_navigation and
+# train_view_synthesis train data-parallel, when MPI is there (each initialises MPI only when mpirun started it, so the same
 # binary runs alone as before).
 if(TARGET parallax::mpi)
-    foreach(name reproduce_navigation train_view_synthesis)
+    foreach(name reproduce_navigation train_navigation train_view_synthesis)
         target_link_libraries(${name} PRIVATE parallax::mpi)
         target_compile_definitions(${name} PRIVATE PARALLAX_EXAMPLES_MPI=1)
     endforeach()
@@ -24,9 +24,10 @@ if(PARALLAX_BUILD_TESTS)
     add_test(NAME reproduce_view_synthesis_resume
              COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_reproduce_view_synthesis_resume.sh ${CMAKE_BINARY_DIR})
     add_test(NAME examples_bad_config COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/bad_config_test.sh ${CMAKE_CURRENT_BINARY_DIR})
-    if(TARGET parallax::mpi)  # data-parallel view synthesis on 2 ranks against 1 process, and its resume
+    if(TARGET parallax::mpi)  # data-parallel training on 2 ranks against 1 process, and its resume
         add_test(NAME train_view_synthesis_mpi COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_view_synthesis_mpi.sh ${CMAKE_BINARY_DIR})
-        set_tests_properties(train_view_synthesis_mpi PROPERTIES TIMEOUT 300)
+        add_test(NAME train_navigation_mpi COMMAND sh ${PROJECT_SOURCE_DIR}/scripts/check_navigation_mpi.sh ${CMAKE_BINARY_DIR})
+        set_tests_properties(train_view_synthesis_mpi train_navigation_mpi PROPERTIES TIMEOUT 300)
     endif()
 endif()
 

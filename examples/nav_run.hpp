@@ -290,10 +290,13 @@ struct StateView {
 
 // One seed of one setup in <cfg.out>/seed_<seed>/: trains (resuming its checkpoint), evaluates every
 // eval_every steps, and at the end runs the final and masked evaluations and writes result.json. With
-// a deadline it stops after the first checkpoint past it (finished = false).
+// a deadline it stops after the first checkpoint past it (finished = false). Data parallel (`group`
+// of several ranks): every rank steps its share of the environments of one agent (rl::NavPpo::
+// distribute), rank 0 alone evaluates, decides when time is up and writes; the others return an
+// empty result.
 template <class Env, class Extractor, class Printer>
 SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params, std::uint64_t seed, ThreadPool& pool, Printer&& print,
-                    std::optional<std::chrono::steady_clock::time_point> deadline = std::nullopt)
+                    std::optional<std::chrono::steady_clock::time_point> deadline = std::nullopt, const DataParallel& group = {})
 {
     using Agent = rl::NavPpo<Env, Extractor>;
     namespace fs = std::filesystem;
@@ -305,9 +308,11 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
         print("seed " + std::to_string(seed) + ": finished earlier, read " + result_path.string() + "\n");
         return done;
     }
-    fs::create_directories(dir);
+    const bool writer = group.root();
+    if (writer) fs::create_directories(dir);
     auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);
     agent->set_lr_horizon(cfg.steps);
+    if (group.distributed()) agent->distribute(group);
     SeedResult res;
     double seconds_before = 0;
     std::vector<std::string> log_lines;
@@ -324,9 +329,10 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
         }
         if (extras.metadata.contains("seconds")) seconds_before = extras.metadata.at("seconds").template get<double>();
         res.resumed = true;
-        print("seed " + std::to_string(seed) + ": resumed at step " + std::to_string(agent->steps()) + " from " + ckpt.string() + "\n");
+        if (writer) print("seed " + std::to_string(seed) + ": resumed at step " + std::to_string(agent->steps()) + " from " + ckpt.string() + "\n");
     }
     auto write_log = [&] {
+        if (!writer) return;
         std::string text;
         for (const auto& l : log_lines) text += l + "\n";
         io::write_file_atomic(log_path, text);
@@ -341,12 +347,12 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
         log_lines.push_back(j.dump());
         return s;
     };
-    if (agent->steps() == 0) evaluate();
+    if (agent->steps() == 0 && writer) evaluate();
     const auto t0 = std::chrono::steady_clock::now();
     double last_return = NAN, last_aux = NAN;
     std::uint64_t next_eval = (agent->steps() / cfg.eval_every + 1) * cfg.eval_every;
     std::uint64_t rollouts = 0;
-    Progress bar(stdout, cfg.steps, {.quiet = !cfg.progress}, agent->steps());
+    Progress bar(stdout, cfg.steps, {.quiet = !cfg.progress || !writer}, agent->steps());
     while (agent->steps() < cfg.steps) {
         agent->rollout([&](std::uint64_t steps) {
             if (!bar.due()) return;
@@ -369,7 +375,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
                   {"aux_loss", std::isfinite(st.aux_loss) ? Json(st.aux_loss) : Json()}, {"policy_loss", st.policy_loss},
                   {"value_loss", st.value_loss}, {"entropy", st.entropy}, {"approx_kl", st.approx_kl}, {"clip_fraction", st.clip_fraction}};
         log_lines.push_back(j.dump());
-        if (agent->steps() >= next_eval || agent->steps() >= cfg.steps) {
+        if (writer && (agent->steps() >= next_eval || agent->steps() >= cfg.steps)) {
             const auto s = evaluate();
             bar.interrupt();
             char line[200];
@@ -379,8 +385,9 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
             print(line);
             while (next_eval <= agent->steps()) next_eval += cfg.eval_every;
         }
-        const bool out_of_time = deadline && std::chrono::steady_clock::now() >= *deadline;
-        if ((cfg.checkpoint_every && rollouts % cfg.checkpoint_every == 0) || agent->steps() >= cfg.steps || out_of_time) {
+        bool out_of_time = deadline && std::chrono::steady_clock::now() >= *deadline;
+        if (group.distributed()) group.broadcast(&out_of_time, sizeof out_of_time);  // rank 0's clock decides for all
+        if (writer && ((cfg.checkpoint_every && rollouts % cfg.checkpoint_every == 0) || agent->steps() >= cfg.steps || out_of_time)) {
             const double secs_all = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             io::CheckpointExtras extras;
             extras.metadata = {{"program", "train_navigation"}, {"config", io::to_json(cfg)}, {"seed", seed}, {"steps", agent->steps()},
@@ -397,12 +404,14 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
         if (out_of_time && agent->steps() < cfg.steps) {
             res.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             bar.interrupt();
-            print("seed " + std::to_string(seed) + ": time budget spent at step " + std::to_string(agent->steps()) +
-                  "; checkpointed, a re-run with the same --out resumes\n");
+            if (writer)
+                print("seed " + std::to_string(seed) + ": time budget spent at step " + std::to_string(agent->steps()) +
+                      "; checkpointed, a re-run with the same --out resumes\n");
             return res;
         }
     }
     res.seconds = seconds_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!writer) return res;
     res.final_episodes = agent->evaluate(cfg.final_episodes, cfg.eval_seed, {}, true);
     if (cfg.masked) {
         res.masked["image"] = to_json(summarize(agent->evaluate(cfg.final_episodes, cfg.eval_seed, {rl::NavMask::Kind::image, 0})));
@@ -418,7 +427,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
 // Loads every checkpoint a resumed run would load, into a fresh agent, so a config that does not fit
 // an existing --out fails before config.json (or anything else) is rewritten.
 template <class Env, class Extractor>
-void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, ThreadPool& pool)
+void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, ThreadPool& pool, const DataParallel& group)
 {
     using Agent = rl::NavPpo<Env, Extractor>;
     if (!cfg.resume) return;
@@ -427,14 +436,16 @@ void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, 
         const auto ckpt = dir / "checkpoint.bin";
         if (std::filesystem::exists(dir / "result.json") || !std::filesystem::exists(ckpt)) continue;  // as run_seed decides
         auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);
+        if (group.distributed()) agent->distribute(group);  // the checkpoint holds every rank's environments
         StateView<Agent> sv{*agent};
         (void)io::load_checkpoint(ckpt, *agent, sv);
     }
 }
 
 // All seeds, then the report: report.json, report.md (the table row), progress.png, top_view.png.
+// Data parallel (`group`, see run_seed): rank 0 writes everything; the other ranks return null.
 template <class Env, class Extractor, class Printer>
-Json run(const RunConfig& cfg, Printer&& print)
+Json run(const RunConfig& cfg, Printer&& print, const DataParallel& group = {})
 {
     namespace fs = std::filesystem;
     cfg.validate();
@@ -450,18 +461,23 @@ Json run(const RunConfig& cfg, Printer&& print)
     if (cfg.symmetric) p.left_camera[1] = cfg.baseline / 2;  // left at +B/2, right B to its right (-B/2)
     p.render_right = Extractor::trained_by_rl ? false : cfg.extractor == "view_synthesis";
     ThreadPool pool(rollout_threads(cfg, rl::NavPpo<Env, Extractor>::auxiliary));
-    check_resume<Env, Extractor>(cfg, p, pool);
-    fs::create_directories(cfg.out);
-    io::save_config(cfg, fs::path(cfg.out) / "config.json");
-    print("train_navigation: " + cfg.label() + ", " + std::to_string(Extractor::feature_size) + " image features + " +
-          std::to_string(Env::nav_dim) + " nav, " + std::to_string(cfg.steps) + " steps x " + std::to_string(cfg.seeds.size()) +
-          " seeds, " + std::to_string(cfg.agent.n_envs) + " envs, " + std::to_string(pool.size()) + " threads\n");
+    check_resume<Env, Extractor>(cfg, p, pool, group);
+    const bool writer = group.root();
+    if (writer) {
+        fs::create_directories(cfg.out);
+        io::save_config(cfg, fs::path(cfg.out) / "config.json");
+        print("train_navigation: " + cfg.label() + ", " + std::to_string(Extractor::feature_size) + " image features + " +
+              std::to_string(Env::nav_dim) + " nav, " + std::to_string(cfg.steps) + " steps x " + std::to_string(cfg.seeds.size()) +
+              " seeds, " + std::to_string(cfg.agent.n_envs) + " envs x " + std::to_string(group.size) + " ranks, " +
+              std::to_string(pool.size()) + " threads\n");
+    }
     std::vector<SeedResult> results;
     std::vector<rl::NavEpisode> all_final;
     for (std::uint64_t seed : cfg.seeds) {
-        results.push_back(run_seed<Env, Extractor>(cfg, p, seed, pool, print));
+        results.push_back(run_seed<Env, Extractor>(cfg, p, seed, pool, print, std::nullopt, group));
         all_final.insert(all_final.end(), results.back().final_episodes.begin(), results.back().final_episodes.end());
     }
+    if (!writer) return Json();
     // Mean and std over seeds at each evaluation step (the curves share their steps).
     Curve curve{cfg.extractor, {}, {}, {}};
     const std::size_t points = results.front().eval_steps.size();
@@ -513,7 +529,7 @@ Json run(const RunConfig& cfg, Printer&& print)
                          {"final", to_json(summarize(results[i].final_episodes))}});
     }
     Json report = {{"program", "train_navigation"}, {"setup", cfg.label()}, {"config", io::to_json(cfg)},
-                   {"feature_size", Extractor::feature_size}, {"threads", pool.size()}, {"final", to_json(fin)},
+                   {"feature_size", Extractor::feature_size}, {"threads", pool.size()}, {"mpi_ranks", group.size}, {"final", to_json(fin)},
                    {"masked_first_seed", masked}, {"seeds", seeds}, {"markdown_row", row},
                    {"curve", {{"steps", curve.steps}, {"progress_mean", curve.mean}, {"progress_std", curve.sd}}}};
     io::write_file_atomic(fs::path(cfg.out) / "report.json", report.dump(2) + "\n");

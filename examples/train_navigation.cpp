@@ -10,6 +10,11 @@
 // Compiled setups: every extractor on the CNN (Encoder-Decoder) and view synthesis on all four nets
 // at the CPU preset, 64x64 indoor; view synthesis with the CNN (Encoder-Decoder) outdoors, at 32x32
 // and at the paper preset. Build with -DPARALLAX_NAV_ALL=1 for every combination (long compile).
+// Under mpirun (built with MPI) the ranks train one agent data-parallel: each steps agent.n_envs
+// environments and all run the same PPO update on the gathered rollout (rl/nav_ppo.hpp), the same
+// numbers as one process with ranks x n_envs environments; rank 0 evaluates and writes. Only the
+// end-to-end extractor (none) so far: the auxiliary trainers are not data-parallel yet.
+//   mpirun -np 2 train_navigation --extractor=none --agent.n_envs=2 --threads=1
 #include "cli.hpp"
 #include "nav_run.hpp"
 
@@ -19,6 +24,9 @@
 #include "parallax/nets/swin_unet.hpp"
 #include "parallax/rl/cnn_feature_encoder.hpp"
 #include "parallax/rl/feature_extractor.hpp"
+#if PARALLAX_EXAMPLES_MPI
+#include "parallax/dist/mpi.hpp"
+#endif
 
 #include <cstdio>
 
@@ -42,33 +50,33 @@ void print(const std::string& s)
 }
 
 template <class Env, class Net, AuxTask Task>
-bool run_one(const nav_run::RunConfig& cfg)
+bool run_one(const nav_run::RunConfig& cfg, const DataParallel& group)
 {
-    nav_run::run<Env, rl::AuxFeatureExtractor<Net, Task>>(cfg, print);
+    nav_run::run<Env, rl::AuxFeatureExtractor<Net, Task>>(cfg, print, group);
     return true;
 }
 
 // One net, every task (all = false: view synthesis only, plus every task on the CNN ED when tasks = true).
 template <class Env, class Net, bool AllTasks>
-bool run_net(const nav_run::RunConfig& cfg, AuxTask task)
+bool run_net(const nav_run::RunConfig& cfg, AuxTask task, const DataParallel& group)
 {
-    if (task == AuxTask::view_synthesis) return run_one<Env, Net, AuxTask::view_synthesis>(cfg);
+    if (task == AuxTask::view_synthesis) return run_one<Env, Net, AuxTask::view_synthesis>(cfg, group);
     if constexpr (AllTasks) {
-        if (task == AuxTask::autoencoder) return run_one<Env, Net, AuxTask::autoencoder>(cfg);
-        if (task == AuxTask::depth_output) return run_one<Env, Net, AuxTask::depth_output>(cfg);
-        if (task == AuxTask::depth_bottleneck) return run_one<Env, Net, AuxTask::depth_bottleneck>(cfg);
+        if (task == AuxTask::autoencoder) return run_one<Env, Net, AuxTask::autoencoder>(cfg, group);
+        if (task == AuxTask::depth_output) return run_one<Env, Net, AuxTask::depth_output>(cfg, group);
+        if (task == AuxTask::depth_bottleneck) return run_one<Env, Net, AuxTask::depth_bottleneck>(cfg, group);
     }
     return false;
 }
 
 template <class Env, std::size_t Base, bool AllTasks, bool AllNets>
-bool run_env(const nav_run::RunConfig& cfg)
+bool run_env(const nav_run::RunConfig& cfg, const DataParallel& group)
 {
     using Img = typename Env::image_shape;
     const AuxTask task = rl::aux_task_from_name(cfg.extractor);
     if (task == AuxTask::none) {
         if constexpr (AllTasks) {
-            nav_run::run<Env, rl::CnnFeatureEncoder<Img, Base>>(cfg, print);
+            nav_run::run<Env, rl::CnnFeatureEncoder<Img, Base>>(cfg, print, group);
             return true;
         }
         return false;
@@ -76,18 +84,18 @@ bool run_env(const nav_run::RunConfig& cfg)
     constexpr std::size_t embed = Base == 16 ? 32 : 96;
     using SwinHeads = std::conditional_t<Base == 16, Heads<1, 2, 4, 8>, Heads<3, 6, 12, 24>>;
     constexpr std::size_t window = parallax::detail::default_swin_window(Img::dim(0), Img::dim(1), 2);
-    if (cfg.architecture == "cnn_ed") return run_net<Env, CnnEncoderDecoder<Img, Base>, AllTasks>(cfg, task);
+    if (cfg.architecture == "cnn_ed") return run_net<Env, CnnEncoderDecoder<Img, Base>, AllTasks>(cfg, task, group);
     if constexpr (AllNets) {
-        if (cfg.architecture == "cnn_unet") return run_net<Env, CnnUNet<Img, Base>, PARALLAX_NAV_ALL>(cfg, task);
+        if (cfg.architecture == "cnn_unet") return run_net<Env, CnnUNet<Img, Base>, PARALLAX_NAV_ALL>(cfg, task, group);
         if (cfg.architecture == "swin_ed")
-            return run_net<Env, SwinEncoderDecoder<Img, embed, window, 2, Depths<2, 2, 2, 2>, SwinHeads>, PARALLAX_NAV_ALL>(cfg, task);
+            return run_net<Env, SwinEncoderDecoder<Img, embed, window, 2, Depths<2, 2, 2, 2>, SwinHeads>, PARALLAX_NAV_ALL>(cfg, task, group);
         if (cfg.architecture == "swin_unet")
-            return run_net<Env, SwinUNet<Img, embed, window, 2, Depths<2, 2, 2, 2>, SwinHeads>, PARALLAX_NAV_ALL>(cfg, task);
+            return run_net<Env, SwinUNet<Img, embed, window, 2, Depths<2, 2, 2, 2>, SwinHeads>, PARALLAX_NAV_ALL>(cfg, task, group);
     }
     return false;
 }
 
-bool dispatch(const nav_run::RunConfig& cfg)
+bool dispatch(const nav_run::RunConfig& cfg, const DataParallel& group)
 {
     using sim::NavEnv;
     using sim::Terrain;
@@ -95,20 +103,20 @@ bool dispatch(const nav_run::RunConfig& cfg)
     PARALLAX_ASSERT(cpu || cfg.preset == "paper", "train_navigation: --preset must be cpu or paper");
     PARALLAX_ASSERT(indoor || cfg.terrain == "outdoor", "train_navigation: --terrain must be indoor or outdoor");
     PARALLAX_ASSERT(cfg.resolution == 64 || cfg.resolution == 32, "train_navigation: --resolution must be 64 or 32");
-    if (cpu && indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::indoor, 64>, 16, true, true>(cfg);
-    if (cpu && !indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::outdoor, 64>, 16, PARALLAX_NAV_ALL, PARALLAX_NAV_ALL>(cfg);
-    if (cpu && indoor && cfg.resolution == 32) return run_env<NavEnv<Terrain::indoor, 32>, 16, PARALLAX_NAV_ALL, PARALLAX_NAV_ALL>(cfg);
-    if (!cpu && indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::indoor, 64>, 56, PARALLAX_NAV_ALL, PARALLAX_NAV_ALL>(cfg);
+    if (cpu && indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::indoor, 64>, 16, true, true>(cfg, group);
+    if (cpu && !indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::outdoor, 64>, 16, PARALLAX_NAV_ALL, PARALLAX_NAV_ALL>(cfg, group);
+    if (cpu && indoor && cfg.resolution == 32) return run_env<NavEnv<Terrain::indoor, 32>, 16, PARALLAX_NAV_ALL, PARALLAX_NAV_ALL>(cfg, group);
+    if (!cpu && indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::indoor, 64>, 56, PARALLAX_NAV_ALL, PARALLAX_NAV_ALL>(cfg, group);
 #if PARALLAX_NAV_ALL
-    if (cpu && !indoor && cfg.resolution == 32) return run_env<NavEnv<Terrain::outdoor, 32>, 16, true, true>(cfg);
-    if (!cpu && !indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::outdoor, 64>, 56, true, true>(cfg);
+    if (cpu && !indoor && cfg.resolution == 32) return run_env<NavEnv<Terrain::outdoor, 32>, 16, true, true>(cfg, group);
+    if (!cpu && !indoor && cfg.resolution == 64) return run_env<NavEnv<Terrain::outdoor, 64>, 56, true, true>(cfg, group);
 #endif
     return false;
 }
 }  // namespace
 
-int main(int argc, char** argv)
-try {
+int train(int argc, char** argv, const DataParallel& group)
+{
     auto cfg = io::config_from_string<nav_run::RunConfig>(embedded_config);
     const auto args = cli::parse(cfg, argc, argv,
                                  {"train_navigation",
@@ -117,15 +125,30 @@ try {
                                   "eval_every steps on fixed maps; writes <out>/report.{json,md}, progress.png, top_view.png, reward.png,\n"
                                   "aux_loss.png (each also .svg) and per seed log.jsonl and checkpoint.bin (a re-run resumes).",
                                   "train_navigation --extractor=autoencoder --steps=20000 --out=results/ae\n"
-                                  "train_navigation --steps=1000000 --seeds=[1,2,3,4] --agent.n_envs=1 --agent.ppo.n_steps=2048"});
+                                  "train_navigation --steps=1000000 --seeds=[1,2,3,4] --agent.n_envs=1 --agent.ppo.n_steps=2048\n"
+                                  "mpirun -np 2 train_navigation --extractor=none --agent.n_envs=2 --threads=1   # data-parallel"});
     if (args.quiet) cfg.progress = false;
-    if (!dispatch(cfg)) {
+    if (!dispatch(cfg, group)) {
         std::fprintf(stderr, "train_navigation: the setup '%s' is not compiled into this build; rebuild with -DPARALLAX_NAV_ALL=1 "
                              "(see the header comment for the default set)\n", cfg.label().c_str());
         return 2;
     }
     return 0;
-} catch (const std::exception& e) {
-    std::fprintf(stderr, "train_navigation: %s\n", e.what());
-    return 1;
+}
+
+int main(int argc, char** argv)
+{
+#if PARALLAX_EXAMPLES_MPI
+    if (cli::launched_by_mpirun()) {  // a failing rank ends the job with its message (dist::run_ranks)
+        dist::Environment env(argc, argv);
+        const dist::Communicator world;
+        return dist::run_ranks(world, [&] { return train(argc, argv, dist::data_parallel(world)); });
+    }
+#endif
+    try {
+        return train(argc, argv, DataParallel{});
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "train_navigation: %s\n", e.what());
+        return 1;
+    }
 }

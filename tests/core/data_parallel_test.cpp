@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <cstddef>
+#include <cstring>
 #include <vector>
 
 using parallax::DataParallel;
@@ -12,7 +13,11 @@ DataParallel group(int rank, int size, bool collectives = false)
 {
     DataParallel dp;
     dp.rank = rank, dp.size = size;
-    if (collectives) dp.sum = [](float*, std::size_t) {}, dp.broadcast = [](void*, std::size_t) {};
+    if (collectives) {
+        dp.sum = [](float*, std::size_t) {};
+        dp.broadcast = [](void*, std::size_t) {};
+        dp.all_gather = [](const void*, void*, std::size_t) {};
+    }
     return dp;
 }
 }  // namespace
@@ -36,6 +41,30 @@ TEST_CASE("DataParallel: the shares are contiguous, in rank order, cover the bat
         }
 }
 
+TEST_CASE("DataParallel: gather is a copy in one process and all_gather of the bytes in a group")
+{
+    const DataParallel alone;
+    const int mine[3] = {4, 5, 6};
+    int all[6] = {};
+    alone.gather(mine, 3, all);
+    CHECK(all[0] == 4);
+    CHECK(all[2] == 6);
+    CHECK(all[3] == 0);
+    DataParallel two = group(0, 2, true);
+    std::size_t bytes = 0;
+    two.all_gather = [&](const void* in, void* out, std::size_t n) {  // stands in for rank 1 sending 7, 8, 9
+        bytes = n;
+        std::memcpy(out, in, n);
+        const int other[3] = {7, 8, 9};
+        std::memcpy(static_cast<char*>(out) + n, other, n);
+    };
+    two.gather(mine, 3, all);
+    CHECK(bytes == 3 * sizeof(int));
+    CHECK(all[2] == 6);
+    CHECK(all[3] == 7);
+    CHECK(all[5] == 9);
+}
+
 TEST_CASE("DataParallel: one process by default; a group of several needs both collectives and a rank inside it")
 {
     const DataParallel alone;
@@ -48,4 +77,7 @@ TEST_CASE("DataParallel: one process by default; a group of several needs both c
     CHECK_THROWS_AS(group(2, 2, true).validate(), parallax::Error);
     CHECK_THROWS_AS(group(0, 0, true).validate(), parallax::Error);
     CHECK_NOTHROW(group(1, 2, true).validate());
+    DataParallel two = group(1, 2, true);
+    two.all_gather = {};
+    CHECK_THROWS_AS(two.validate(), parallax::Error);  // each of the three is needed
 }

@@ -84,7 +84,8 @@ TEST_CASE("ParamList: all_reduce_grads sums scale * grad over the group through 
                         seen.emplace_back(d, d + n);
                         for (std::size_t i = 0; i < n; ++i) d[i] += float(i + 1);
                     },
-                    .broadcast = [](void*, std::size_t) {}};
+                    .broadcast = [](void*, std::size_t) {},
+                    .all_gather = [](const void*, void*, std::size_t) {}};
     std::vector<float> flat;
     params.all_reduce_grads(dp, 0.25f, flat);
     REQUIRE(seen.size() == 1);  // one collective for all three parameters

@@ -9,10 +9,13 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <array>
+#include <barrier>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 using namespace parallax;
@@ -84,7 +87,96 @@ struct Snapshot {
         a.load_blobs(blobs);
     }
 };
+
+// Two ranks on two threads: core/data_parallel.hpp's collectives over shared memory, in rank order (what
+// dist::data_parallel does over MPI; tests/dist and scripts/check_navigation_mpi.sh run that path).
+struct ThreadGroup {
+    std::barrier<> sync{2};
+    std::array<std::vector<unsigned char>, 2> slot;
+
+    void put(int r, const void* d, std::size_t n)
+    {
+        slot[std::size_t(r)].assign(static_cast<const unsigned char*>(d), static_cast<const unsigned char*>(d) + n);
+        sync.arrive_and_wait();
+    }
+    DataParallel rank(int r)
+    {
+        DataParallel dp;
+        dp.rank = r, dp.size = 2;
+        dp.sum = [this, r](float* d, std::size_t n) {
+            put(r, d, n * sizeof(float));
+            for (std::size_t i = 0; i < n; ++i) {
+                float a, b;
+                std::memcpy(&a, slot[0].data() + i * sizeof(float), sizeof a);
+                std::memcpy(&b, slot[1].data() + i * sizeof(float), sizeof b);
+                d[i] = a + b;
+            }
+            sync.arrive_and_wait();
+        };
+        dp.broadcast = [this, r](void* d, std::size_t n) {
+            put(r, d, n);
+            std::memcpy(d, slot[0].data(), n);
+            sync.arrive_and_wait();
+        };
+        dp.all_gather = [this, r](const void* in, void* out, std::size_t n) {
+            put(r, in, n);
+            std::memcpy(out, slot[0].data(), n);
+            std::memcpy(static_cast<unsigned char*>(out) + n, slot[1].data(), n);
+            sync.arrive_and_wait();
+        };
+        return dp;
+    }
+};
+
+// 2 rollouts + updates of one agent with 4 environments, and of 2 data-parallel ranks with 2 each.
+template <class Agent>
+void check_two_ranks_are_one_agent(const rl::NavPpoConfig& base)
+{
+    rl::NavPpoConfig four = base, two = base;
+    four.n_envs = 4, two.n_envs = 2;
+    Agent whole(four, short_episodes(), 13, 96);
+    Agent r0(two, short_episodes(), 13, 96), r1(two, short_episodes(), 13, 96);
+    ThreadGroup group;
+    std::thread other([&] {
+        r1.distribute(group.rank(1));
+        for (int k = 0; k < 2; ++k) r1.rollout([](std::uint64_t) {}), r1.update();
+    });
+    r0.distribute(group.rank(0));  // a collective (rank 0's parameters): both ranks at once
+    std::size_t episodes = 0;
+    for (int k = 0; k < 2; ++k) {
+        r0.rollout([](std::uint64_t) {}), r0.update();
+        whole.rollout([](std::uint64_t) {}), whole.update();
+        CHECK(r0.finished_episodes().size() == whole.finished_episodes().size());
+        episodes += whole.finished_episodes().size();
+    }
+    other.join();
+    CHECK(episodes >= 4);  // 24-step rollouts, 20-step episodes: truncation and its bootstrap happened
+    CHECK(r0.global_envs() == 4);
+    CHECK(r0.steps() == whole.steps());
+    CHECK(r0.buffer().rewards == whole.buffer().rewards);
+    CHECK(r0.buffer().advantages == whole.buffer().advantages);
+    CHECK(r1.buffer().observations == whole.buffer().observations);
+    const Snapshot<Agent> sw(whole), s0(r0), s1(r1);  // parameters, optimiser and normalisers, replay logs
+    CHECK(s0.tensors == sw.tensors);
+    CHECK(s1.tensors == sw.tensors);
+    CHECK(s0.state == sw.state);
+    CHECK(s1.state == sw.state);
+    CHECK(s0.blobs == sw.blobs);
+    CHECK(r1.env(1).state().position == whole.env(3).state().position);  // rank 1's second env is global env 3
+}
 }  // namespace
+
+TEST_CASE("NavPpo: 2 data-parallel ranks of 2 environments are one agent of 4, bit for bit")
+{
+    rl::NavPpoConfig c = small_config();
+    c.ppo.n_steps = 24;
+    c.ppo.normalize_observations = true;  // the statistics of every rank's observations, in environment order
+    c.ppo.normalize_rewards = true;       // the return normaliser folds every environment's reward in order
+    check_two_ranks_are_one_agent<rl::NavPpo<Env, Depth>>(c);
+    check_two_ranks_are_one_agent<rl::NavPpo<Env, E2e>>(small_config());  // images gathered for the encoder's update
+    rl::NavPpo<Env, Fx> aux(small_config(), short_episodes(), 1, 24);
+    CHECK_THROWS_AS(aux.distribute(ThreadGroup{}.rank(0)), parallax::Error);  // not data-parallel yet
+}
 
 TEST_CASE("NavPpo: a rollout and an update on [features, nav]")
 {

@@ -2,10 +2,11 @@
 // only parallax header that includes <mpi.h>; the program links MPI (CMake: parallax::mpi).
 //
 // `Environment` initialises and finalises MPI (as boost::mpi::environment); `Communicator` has rank and
-// size, broadcast, all-reduce (sum and mean of float or double buffers, in place), gather of small
-// strings (JSON results) and abort; `data_parallel(comm)` hands the group to the trainers. Every MPI error becomes a parallax::dist::Error carrying MPI's own
-// error string (the communicators return errors instead of aborting), and `run_ranks` ends the whole
-// job with MPI_Abort when any rank throws, so a failed rank never leaves the others waiting.
+// size, broadcast, all-reduce (sum and mean of float or double buffers, in place), all-gather, gather
+// of small strings (JSON results) and abort; `data_parallel(comm)` hands the group to the trainers.
+// Every MPI error becomes a parallax::dist::Error carrying MPI's own error string (the communicators
+// return errors instead of aborting), and `run_ranks` ends the whole job with MPI_Abort when any rank
+// throws, so a failed rank never leaves the others waiting.
 //
 // Reproducibility: `all_reduce_sum` adds the ranks' buffers in rank order (0 + 1 + 2 ...), each chunk of
 // the buffer on one rank (a reduce-scatter and an all-gather), so every rank holds the same bits and the
@@ -199,6 +200,14 @@ public:
         return value;
     }
 
+    // Every rank's n elements of `mine`, in rank order, into `all` (size x n) on every rank.
+    template <class T>
+    void all_gather(const T* mine, T* all, std::size_t n) const
+    {
+        if (n > std::size_t(INT_MAX)) throw Error("all_gather: " + std::to_string(n) + " elements per rank is over MPI's int count");
+        check(MPI_Allgather(mine, int(n), detail::datatype<T>(), all, int(n), detail::datatype<T>(), comm_), "MPI_Allgather");
+    }
+
     // Every rank's string (a JSON result, a log line) on rank `to`, in rank order; empty elsewhere.
     std::vector<std::string> gather(const std::string& s, int to = 0) const
     {
@@ -244,6 +253,9 @@ inline DataParallel data_parallel(const Communicator& comm)
     dp.size = comm.size();
     dp.sum = [comm](float* data, std::size_t n) { comm.all_reduce_sum(data, n); };
     dp.broadcast = [comm](void* data, std::size_t n) { comm.broadcast(static_cast<std::uint8_t*>(data), n); };
+    dp.all_gather = [comm](const void* mine, void* all, std::size_t n) {
+        comm.all_gather(static_cast<const std::uint8_t*>(mine), static_cast<std::uint8_t*>(all), n);
+    };
     return dp;
 }
 

@@ -10,11 +10,23 @@
 // VecNormalize, observations [features, nav] can be normalised by running statistics updated on the
 // collected batches (ppo.normalize_observations; evaluation uses them frozen) and rewards divided by
 // the running std of the discounted return (ppo.normalize_rewards).
+//
+// Data parallel (`distribute`, core/data_parallel.hpp): rank r of R steps cfg.n_envs = E environments,
+// indices [r E, (r + 1) E) of one agent with G = R E, and renders, encodes and acts for them alone.
+// Everything else is the G-environment agent's, mirrored on every rank: after each vector step the
+// ranks all-gather their environments' transitions (observation, action, log-prob, reward, flags; the
+// images too for the end-to-end encoder), so every rank fills the same rollout buffer, folds the same
+// rewards into the return normaliser and the same observations into the observation statistics, in
+// environment order, and runs the same PPO update on it. R ranks x E environments is therefore the
+// G-environment agent of one process, to the last bit (noise and episodes are drawn per global
+// environment), and a checkpoint is the same file either way (any rank may write it; all hold it).
+// The auxiliary extractors are not data-parallel yet: distribute refuses them.
 //   parallax::rl::NavPpo<IndoorNavEnv, Extractor> agent(cfg, env_params, seed, total_steps, &pool);
 //   agent.rollout(on_step); agent.update();   auto eps = agent.evaluate(10, eval_seed);
 #pragma once
 
 #include "parallax/config.hpp"
+#include "parallax/core/data_parallel.hpp"
 #include "parallax/core/random.hpp"
 #include "parallax/core/tensor.hpp"
 #include "parallax/core/thread_pool.hpp"
@@ -156,8 +168,35 @@ public:
     Extractor& extractor() noexcept { return fx_; }
     const NavStats& stats() const noexcept { return stats_; }
     std::uint64_t steps() const noexcept { return counters_[0]; }
-    std::size_t steps_per_rollout() const noexcept { return cfg_.ppo.n_steps * cfg_.n_envs; }
-    Env& env(std::size_t i) { return envs_[i]; }
+    std::size_t steps_per_rollout() const noexcept { return cfg_.ppo.n_steps * global_envs(); }
+    Env& env(std::size_t i) { return envs_[i]; }  // this rank's i-th environment
+    const DataParallel& group() const noexcept { return dp_; }
+    std::size_t global_envs() const noexcept { return episode_.size(); }  // G: every rank's environments
+
+    // Steps this rank's environments as global environments [rank E, (rank + 1) E) of a G = size E
+    // agent (see the header comment), from rank 0's parameters. Call right after construction, before
+    // a checkpoint is loaded (the loaded state is the G-environment agent's).
+    void distribute(DataParallel dp)
+    {
+        dp.validate();
+        PARALLAX_ASSERT(counters_[0] == 0, "parallax::rl::NavPpo::distribute: call it before the first rollout");
+        PARALLAX_ASSERT(!auxiliary || !dp.distributed(),
+                        "parallax::rl::NavPpo::distribute: the auxiliary extractors are not data-parallel yet (issue 16); "
+                        "the study programs shard (setup, seed) runs over ranks instead");
+        dp_ = std::move(dp);
+        const std::size_t n = envs_.size(), g = n * std::size_t(dp_.size);
+        first_env_ = n * std::size_t(dp_.rank);
+        episode_.assign(g, 0);
+        episode_return_.assign(g, 0.0);
+        discounted_.assign(g, 0.0);
+        actions_log_.assign(g, {});
+        buffer_.resize(cfg_.ppo.n_steps, g);
+        if constexpr (end_to_end) images_.assign(buffer_.size() * image_bytes, 0);
+        for (std::size_t e = 0; e < n; ++e) envs_[e].reset(episode_rng(first_env_ + e, 0));
+        if (!dp_.distributed()) return;
+        visit_parameters([&](std::string_view, auto& p) { dp_.broadcast(p.value.data(), p.value.size() * sizeof(*p.value.data())); });
+        visit_buffers([&](std::string_view, auto& t) { dp_.broadcast(t.data(), t.size() * sizeof(*t.data())); });
+    }
     const RolloutBuffer<observation_dim, action_dim>& buffer() const noexcept { return buffer_; }  // the last rollout
 
     // One rollout of n_steps vector steps; on_step(steps so far) after each (for progress bars).
@@ -171,7 +210,7 @@ public:
             t = now;
             return s;
         };
-        const std::size_t n = envs_.size();
+        const std::size_t n = envs_.size(), g_envs = global_envs(), first = first_env_;  // this rank's envs are [first, first + n)
         Context eval{Mode::eval, pool_};
         stats_.times = {};
         NavTimes& tm = stats_.times;
@@ -179,26 +218,32 @@ public:
         if constexpr (auxiliary) aux_->begin(buffer_.size());
         tm.aux_wait += lap(t);
         finished_.clear();
+        local_actions_.resize(n * action_dim), local_log_probs_.resize(n), steps_.resize(n), all_steps_.resize(g_envs);
         for (std::size_t step = 0; step < cfg_.ppo.n_steps; ++step) {
             observe(eval);  // x_ (n, ObsDim)
             tm.encode += lap(t);
             net_.pi.forward(x_, mean_, pi_cache_, eval);
-            Rng step_rng = rng_.split(1).split(counters_[0] / n);
+            Rng step_rng = rng_.split(1).split(counters_[0] / g_envs);
             for (std::size_t e = 0; e < n; ++e) {
-                const std::size_t i = step * n + e;
-                Rng noise = step_rng.split(e);
-                float* stored = buffer_.actions.data() + i * action_dim;
+                Rng noise = step_rng.split(first + e);
+                float* stored = local_actions_.data() + e * action_dim;
                 for (std::size_t k = 0; k < action_dim; ++k) {
                     stored[k] = mean_(e, k) + std::exp(net_.log_std.value[k]) * noise.normal();
                     act_[e][k] = std::clamp(stored[k], Env::action_space.low[k], Env::action_space.high[k]);
                 }
-                std::copy_n(x_.sample(e), observation_dim, buffer_.observations.data() + i * observation_dim);
-                buffer_.log_probs[i] = float(gaussian_log_prob<action_dim>(stored, mean_.sample(e), net_.log_std.data()));
+                local_log_probs_[e] = float(gaussian_log_prob<action_dim>(stored, mean_.sample(e), net_.log_std.data()));
             }
+            const std::size_t row = step * g_envs;  // the step's first entry in the (steps, G) buffer
+            dp_.gather(local_actions_.data(), n * action_dim, buffer_.actions.data() + row * action_dim);
+            dp_.gather(x_.data(), n * observation_dim, buffer_.observations.data() + row * observation_dim);
+            dp_.gather(local_log_probs_.data(), n, buffer_.log_probs.data() + row);
             tm.policy += lap(t);
-            if constexpr (end_to_end)
+            if constexpr (end_to_end) {
+                local_images_.resize(n * image_bytes);
                 for (std::size_t e = 0; e < n; ++e)
-                    std::copy_n(envs_[e].left_frame().rgb.data(), image_bytes, images_.data() + (step * n + e) * image_bytes);
+                    std::copy_n(envs_[e].left_frame().rgb.data(), image_bytes, local_images_.data() + e * image_bytes);
+                dp_.gather(local_images_.data(), n * image_bytes, images_.data() + row * image_bytes);
+            }
             if constexpr (auxiliary) {
                 for (std::size_t e = 0; e < n; ++e) {
                     const auto& l = envs_[e].left_frame();
@@ -210,35 +255,44 @@ public:
                 for (std::size_t e = b; e < end; ++e) envs_[e].step(act_[e]);
             });
             tm.env += lap(t);
-            truncated_.clear();
             for (std::size_t e = 0; e < n; ++e) {
                 const auto& r = envs_[e].last();
-                actions_log_[e].insert(actions_log_[e].end(), act_[e].begin(), act_[e].end());
-                episode_return_[e] += r.reward;
-                buffer_.rewards[step * n + e] = scale_reward(e, r.reward, r.terminated || r.truncated);
-                buffer_.done[step * n + e] = r.terminated || r.truncated;
-                if (r.truncated && !r.terminated) truncated_.push_back(e);
+                StepRecord& s = steps_[e];
+                s.action = act_[e];
+                s.reward = r.reward, s.progress = r.info.progress, s.steps = std::uint64_t(r.info.steps);
+                s.terminated = r.terminated, s.truncated = r.truncated, s.success = r.info.success, s.collision = r.info.collision;
+            }
+            dp_.gather(steps_.data(), n, all_steps_.data());
+            truncated_.clear();
+            for (std::size_t g = 0; g < g_envs; ++g) {  // every environment's bookkeeping, in environment order, on every rank
+                const StepRecord& r = all_steps_[g];
+                actions_log_[g].insert(actions_log_[g].end(), r.action.begin(), r.action.end());
+                episode_return_[g] += r.reward;
+                buffer_.rewards[row + g] = scale_reward(g, r.reward, r.terminated || r.truncated);
+                buffer_.done[row + g] = r.terminated || r.truncated;
+                if (r.truncated && !r.terminated) truncated_.push_back(g);
             }
             if (!truncated_.empty()) {  // bootstrap the time limit with V(final observation), as SB3
                 bootstrap_values(truncated_, eval);
                 for (std::size_t j = 0; j < truncated_.size(); ++j)
-                    buffer_.rewards[step * n + truncated_[j]] += float(cfg_.ppo.gamma * bootstrap_[j]);
+                    buffer_.rewards[row + truncated_[j]] += float(cfg_.ppo.gamma * bootstrap_all_[truncated_[j]]);
             }
-            for (std::size_t e = 0; e < n; ++e) {
-                const auto& r = envs_[e].last();
+            for (std::size_t g = 0; g < g_envs; ++g) {
+                const StepRecord& r = all_steps_[g];
                 if (!(r.terminated || r.truncated)) continue;
                 NavEpisode ep;
-                ep.episode_return = episode_return_[e];
-                ep.progress = r.info.progress;
-                ep.success = r.info.success;
-                ep.collision = r.info.collision;
-                ep.steps = r.info.steps;
+                ep.episode_return = episode_return_[g];
+                ep.progress = r.progress;
+                ep.success = r.success;
+                ep.collision = r.collision;
+                ep.steps = std::size_t(r.steps);
                 finished_.push_back(std::move(ep));
-                episode_return_[e] = 0;
-                actions_log_[e].clear();
-                envs_[e].reset(episode_rng(e, ++episode_[e]));
+                episode_return_[g] = 0;
+                actions_log_[g].clear();
+                ++episode_[g];
+                if (g >= first && g < first + n) envs_[g - first].reset(episode_rng(g, episode_[g]));
             }
-            counters_[0] += n;
+            counters_[0] += g_envs;
             on_step(counters_[0]);
             tm.bookkeeping += lap(t);
         }
@@ -250,8 +304,11 @@ public:
         tm.policy += lap(t);
         observe(eval, false);
         tm.encode += lap(t);
-        net_.vf.forward(x_, value_, vf_cache_, eval);
+        last_x_.resize(g_envs);
+        dp_.gather(x_.data(), n * observation_dim, last_x_.data());
+        net_.vf.forward(last_x_, value_, vf_cache_, eval);
         buffer_.compute_gae(value_.data(), cfg_.ppo.gamma, cfg_.ppo.gae_lambda);
+        if (dp_.distributed()) merge_feature_ranges();
         stats_.steps = counters_[0];
         stats_.episodes = finished_.size();
         stats_.mean_return = stats_.mean_progress = stats_.success_rate = NAN;
@@ -396,11 +453,11 @@ public:
         f(std::string_view("feature_min"), std::span<float>(feature_range_[0]));
         f(std::string_view("feature_max"), std::span<float>(feature_range_[1]));
     }
-    // Variable-size state: each environment's actions since its episode began. With the episode
-    // index it rebuilds the environment exactly (NavEnv is a pure function of seed and actions).
+    // Variable-size state: each environment's actions since its episode began (all G environments'). With
+    // the episode index it rebuilds the environment exactly (NavEnv is a pure function of seed and actions).
     void save_blobs(std::map<std::string, std::vector<std::byte>, std::less<>>& blobs) const
     {
-        for (std::size_t e = 0; e < envs_.size(); ++e) {
+        for (std::size_t e = 0; e < actions_log_.size(); ++e) {
             auto& b = blobs["env." + std::to_string(e) + ".actions"];
             b.resize(actions_log_[e].size() * sizeof(float));
             if (!b.empty()) std::memcpy(b.data(), actions_log_[e].data(), b.size());
@@ -409,17 +466,18 @@ public:
     // After the model and visit_state were loaded: replays every environment to where it was.
     void load_blobs(const std::map<std::string, std::vector<std::byte>, std::less<>>& blobs)
     {
-        for (std::size_t e = 0; e < envs_.size(); ++e) {
+        for (std::size_t e = 0; e < actions_log_.size(); ++e) {
             const auto it = blobs.find("env." + std::to_string(e) + ".actions");
             PARALLAX_ASSERT(it != blobs.end() && it->second.size() % (action_dim * sizeof(float)) == 0,
                             "parallax::rl::NavPpo::load_blobs: an environment's action log is missing or damaged");
             actions_log_[e].resize(it->second.size() / sizeof(float));
             if (!it->second.empty()) std::memcpy(actions_log_[e].data(), it->second.data(), it->second.size());
         }
-        parallel_for(pool_, envs_.size(), [&](std::size_t b, std::size_t end) {
+        parallel_for(pool_, envs_.size(), [&](std::size_t b, std::size_t end) {  // this rank's environments
             for (std::size_t e = b; e < end; ++e) {
-                envs_[e].reset(episode_rng(e, episode_[e]));
-                const auto& log = actions_log_[e];
+                const std::size_t g = first_env_ + e;
+                envs_[e].reset(episode_rng(g, episode_[g]));
+                const auto& log = actions_log_[g];
                 for (std::size_t k = 0; k < log.size(); k += action_dim) {
                     Action a;
                     std::copy_n(log.data() + k, action_dim, a.begin());
@@ -527,21 +585,55 @@ private:
             assemble(f, envs_[e].observation().nav.data(), x_.sample(e));
         }
         if (cfg_.ppo.normalize_observations) {
-            if (update_norm) obs_norm_->update(x_.data(), n);
+            if (update_norm && dp_.distributed()) {  // the statistics of the G-environment batch, in environment order
+                raw_all_.resize(global_envs() * observation_dim);
+                dp_.gather(x_.data(), n * observation_dim, raw_all_.data());
+                obs_norm_->update(raw_all_.data(), global_envs());
+            } else if (update_norm) {
+                obs_norm_->update(x_.data(), n);
+            }
             obs_norm_->normalize(x_.data(), x_.data(), n);
         }
     }
 
-    // bootstrap_[j] = V(the final observation of envs_[which[j]]).
+    // bootstrap_all_[g] = V(the final observation of global environment g), for every g in `which`
+    // (global indices, ascending): each rank computes its own environments', then they are gathered.
     void bootstrap_values(const std::vector<std::size_t>& which, Context& ctx)
     {
-        bootstrap_feats_.resize(which.size() * feature_size);
-        encode(envs_, which, bootstrap_feats_.data(), ctx);
-        bootstrap_x_.resize(which.size());
-        for (std::size_t j = 0; j < which.size(); ++j)
-            assemble(bootstrap_feats_.data() + j * feature_size, envs_[which[j]].observation().nav.data(), bootstrap_x_.sample(j));
-        if (cfg_.ppo.normalize_observations) obs_norm_->normalize(bootstrap_x_.data(), bootstrap_x_.data(), which.size());
-        net_.vf.forward(bootstrap_x_, bootstrap_, bootstrap_cache_, ctx);
+        const std::size_t n = envs_.size();
+        local_which_.clear();
+        for (std::size_t g : which)
+            if (g >= first_env_ && g < first_env_ + n) local_which_.push_back(g - first_env_);
+        local_bootstrap_.assign(n, 0.f);
+        if (!local_which_.empty()) {
+            const std::size_t m = local_which_.size();
+            bootstrap_feats_.resize(m * feature_size);
+            encode(envs_, local_which_, bootstrap_feats_.data(), ctx);
+            bootstrap_x_.resize(m);
+            for (std::size_t j = 0; j < m; ++j)
+                assemble(bootstrap_feats_.data() + j * feature_size, envs_[local_which_[j]].observation().nav.data(), bootstrap_x_.sample(j));
+            if (cfg_.ppo.normalize_observations) obs_norm_->normalize(bootstrap_x_.data(), bootstrap_x_.data(), m);
+            net_.vf.forward(bootstrap_x_, bootstrap_, bootstrap_cache_, ctx);
+            for (std::size_t j = 0; j < m; ++j) local_bootstrap_[local_which_[j]] = bootstrap_[j];
+        }
+        bootstrap_all_.resize(global_envs());
+        dp_.gather(local_bootstrap_.data(), n, bootstrap_all_.data());
+    }
+
+    // Each feature's observed range over every rank's environments (min and max: any order gives the same).
+    void merge_feature_ranges()
+    {
+        const std::size_t r = std::size_t(dp_.size);
+        range_all_.resize(r * 2 * feature_size);
+        range_mine_.resize(2 * feature_size);
+        std::copy(feature_range_[0].begin(), feature_range_[0].end(), range_mine_.begin());
+        std::copy(feature_range_[1].begin(), feature_range_[1].end(), range_mine_.begin() + std::ptrdiff_t(feature_size));
+        dp_.gather(range_mine_.data(), 2 * feature_size, range_all_.data());
+        for (std::size_t q = 0; q < r; ++q)
+            for (std::size_t k = 0; k < feature_size; ++k) {
+                feature_range_[0][k] = std::min(feature_range_[0][k], range_all_[q * 2 * feature_size + k]);
+                feature_range_[1][k] = std::max(feature_range_[1][k], range_all_[q * 2 * feature_size + feature_size + k]);
+            }
     }
 
     // VecNormalize(norm_reward=True): the reward divided by the running std of each environment's
@@ -572,19 +664,35 @@ private:
     std::optional<optim::AdamW<float>> opt_;
     std::optional<AuxSchedule<Extractor>> aux_;
     std::vector<Env> envs_;
+    // Per environment, all G of them (every rank mirrors the G-environment agent's bookkeeping).
     std::vector<std::uint64_t> episode_;        // (envs) episodes begun, minus 1
     std::vector<double> episode_return_;        // (envs)
     std::vector<double> discounted_;            // (envs) discounted returns, for normalize_rewards
     std::array<double, 3> return_norm_{};       // their count, mean, M2
     std::unique_ptr<RunningNorm<observation_dim>> obs_norm_;  // normalize_observations (on the heap: 2 x observation_dim doubles)
     std::vector<std::vector<float>> actions_log_;  // (envs) actions since the episode began, for replay
-    RolloutBuffer<observation_dim, action_dim> buffer_;
-    std::vector<std::uint8_t> images_;          // (steps, envs, H, W, 3), end-to-end only
+    RolloutBuffer<observation_dim, action_dim> buffer_;  // (steps, G)
+    std::vector<std::uint8_t> images_;          // (steps, G, H, W, 3), end-to-end only
     std::array<std::vector<float>, 2> feature_range_;  // (feature_size) observed min and max per feature
     std::array<std::uint64_t, 2> counters_{};   // environment steps, updates
     std::uint64_t lr_horizon_ = 1;
     NavStats stats_;
+    DataParallel dp_;                           // one process unless distribute() was called
+    std::size_t first_env_ = 0;                 // global index of envs_[0]
+    // What each environment's step returned, as gathered across ranks (trivially copyable).
+    struct StepRecord {
+        Action action{};  // clipped: what the environment applied (the replay log)
+        float reward = 0;
+        double progress = 0;
+        std::uint64_t steps = 0;
+        bool terminated = false, truncated = false, success = false, collision = false;
+    };
     // Scratch, sized once: nothing in the step loop allocates after the first rollout.
+    std::vector<StepRecord> steps_, all_steps_;
+    std::vector<float> local_actions_, local_log_probs_, local_bootstrap_, bootstrap_all_, raw_all_, range_mine_, range_all_;
+    std::vector<std::uint8_t> local_images_;
+    std::vector<std::size_t> local_which_;
+    Tensor<ObsShape> last_x_;
     std::vector<NavEpisode> finished_;
     std::vector<Action> act_;
     std::vector<std::size_t> all_, truncated_;
