@@ -279,6 +279,12 @@ inline std::size_t rollout_threads(const RunConfig& cfg, bool auxiliary)
     return async && all > cfg.agent.aux_threads ? all - cfg.agent.aux_threads : async ? 1 : all;
 }
 
+// The data-parallel groups of one agent (one process by default): the rollout's, and the auxiliary
+// trainer's (the same ranks; a communicator of its own, since its thread runs beside the rollout's).
+struct Ranks {
+    DataParallel rollout, aux;
+};
+
 // Everything besides tensors that the checkpoint carries: the agent's fixed-size state rides in the
 // optimizer slot of io::save_checkpoint (named spans), the env replay logs in blobs.
 template <class Agent>
@@ -290,14 +296,15 @@ struct StateView {
 
 // One seed of one setup in <cfg.out>/seed_<seed>/: trains (resuming its checkpoint), evaluates every
 // eval_every steps, and at the end runs the final and masked evaluations and writes result.json. With
-// a deadline it stops after the first checkpoint past it (finished = false). Data parallel (`group`
-// of several ranks): every rank steps its share of the environments of one agent (rl::NavPpo::
+// a deadline it stops after the first checkpoint past it (finished = false). Data parallel (`ranks`
+// of several processes): every rank steps its share of the environments of one agent (rl::NavPpo::
 // distribute), rank 0 alone evaluates, decides when time is up and writes; the others return an
 // empty result.
 template <class Env, class Extractor, class Printer>
 SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params, std::uint64_t seed, ThreadPool& pool, Printer&& print,
-                    std::optional<std::chrono::steady_clock::time_point> deadline = std::nullopt, const DataParallel& group = {})
+                    std::optional<std::chrono::steady_clock::time_point> deadline = std::nullopt, const Ranks& ranks = {})
 {
+    const DataParallel& group = ranks.rollout;
     using Agent = rl::NavPpo<Env, Extractor>;
     namespace fs = std::filesystem;
     const fs::path dir = seed_dir(cfg.out, seed);
@@ -312,7 +319,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
     if (writer) fs::create_directories(dir);
     auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);
     agent->set_lr_horizon(cfg.steps);
-    if (group.distributed()) agent->distribute(group);
+    if (group.distributed()) agent->distribute(group, ranks.aux);
     SeedResult res;
     double seconds_before = 0;
     std::vector<std::string> log_lines;
@@ -427,7 +434,7 @@ SeedResult run_seed(const RunConfig& cfg, const typename Env::Params& env_params
 // Loads every checkpoint a resumed run would load, into a fresh agent, so a config that does not fit
 // an existing --out fails before config.json (or anything else) is rewritten.
 template <class Env, class Extractor>
-void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, ThreadPool& pool, const DataParallel& group)
+void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, ThreadPool& pool, const Ranks& ranks)
 {
     using Agent = rl::NavPpo<Env, Extractor>;
     if (!cfg.resume) return;
@@ -436,17 +443,18 @@ void check_resume(const RunConfig& cfg, const typename Env::Params& env_params, 
         const auto ckpt = dir / "checkpoint.bin";
         if (std::filesystem::exists(dir / "result.json") || !std::filesystem::exists(ckpt)) continue;  // as run_seed decides
         auto agent = std::make_unique<Agent>(cfg.agent, env_params, seed, cfg.steps, &pool);
-        if (group.distributed()) agent->distribute(group);  // the checkpoint holds every rank's environments
+        if (ranks.rollout.distributed()) agent->distribute(ranks.rollout, ranks.aux);  // the checkpoint holds every rank's environments
         StateView<Agent> sv{*agent};
         (void)io::load_checkpoint(ckpt, *agent, sv);
     }
 }
 
 // All seeds, then the report: report.json, report.md (the table row), progress.png, top_view.png.
-// Data parallel (`group`, see run_seed): rank 0 writes everything; the other ranks return null.
+// Data parallel (`ranks`, see run_seed): rank 0 writes everything; the other ranks return null.
 template <class Env, class Extractor, class Printer>
-Json run(const RunConfig& cfg, Printer&& print, const DataParallel& group = {})
+Json run(const RunConfig& cfg, Printer&& print, const Ranks& ranks = {})
 {
+    const DataParallel& group = ranks.rollout;
     namespace fs = std::filesystem;
     cfg.validate();
     typename Env::Params p = cfg.env;
@@ -461,7 +469,7 @@ Json run(const RunConfig& cfg, Printer&& print, const DataParallel& group = {})
     if (cfg.symmetric) p.left_camera[1] = cfg.baseline / 2;  // left at +B/2, right B to its right (-B/2)
     p.render_right = Extractor::trained_by_rl ? false : cfg.extractor == "view_synthesis";
     ThreadPool pool(rollout_threads(cfg, rl::NavPpo<Env, Extractor>::auxiliary));
-    check_resume<Env, Extractor>(cfg, p, pool, group);
+    check_resume<Env, Extractor>(cfg, p, pool, ranks);
     const bool writer = group.root();
     if (writer) {
         fs::create_directories(cfg.out);
@@ -474,7 +482,7 @@ Json run(const RunConfig& cfg, Printer&& print, const DataParallel& group = {})
     std::vector<SeedResult> results;
     std::vector<rl::NavEpisode> all_final;
     for (std::uint64_t seed : cfg.seeds) {
-        results.push_back(run_seed<Env, Extractor>(cfg, p, seed, pool, print, std::nullopt, group));
+        results.push_back(run_seed<Env, Extractor>(cfg, p, seed, pool, print, std::nullopt, ranks));
         all_final.insert(all_final.end(), results.back().final_episodes.begin(), results.back().final_episodes.end());
     }
     if (!writer) return Json();

@@ -12,9 +12,9 @@
 // and at the paper preset. Build with -DPARALLAX_NAV_ALL=1 for every combination (long compile).
 // Under mpirun (built with MPI) the ranks train one agent data-parallel: each steps agent.n_envs
 // environments and all run the same PPO update on the gathered rollout (rl/nav_ppo.hpp), the same
-// numbers as one process with ranks x n_envs environments; rank 0 evaluates and writes. Only the
-// end-to-end extractor (none) so far: the auxiliary trainers are not data-parallel yet.
-//   mpirun -np 2 train_navigation --extractor=none --agent.n_envs=2 --threads=1
+// numbers as one process with ranks x n_envs environments (auxiliary extractors: up to the order of
+// their gradient sums and BatchNorm's per-rank statistics); rank 0 evaluates and writes.
+//   mpirun -np 2 train_navigation --extractor=view_synthesis --agent.n_envs=2 --threads=2
 #include "cli.hpp"
 #include "nav_run.hpp"
 
@@ -50,7 +50,7 @@ void print(const std::string& s)
 }
 
 template <class Env, class Net, AuxTask Task>
-bool run_one(const nav_run::RunConfig& cfg, const DataParallel& group)
+bool run_one(const nav_run::RunConfig& cfg, const nav_run::Ranks& group)
 {
     nav_run::run<Env, rl::AuxFeatureExtractor<Net, Task>>(cfg, print, group);
     return true;
@@ -58,7 +58,7 @@ bool run_one(const nav_run::RunConfig& cfg, const DataParallel& group)
 
 // One net, every task (all = false: view synthesis only, plus every task on the CNN ED when tasks = true).
 template <class Env, class Net, bool AllTasks>
-bool run_net(const nav_run::RunConfig& cfg, AuxTask task, const DataParallel& group)
+bool run_net(const nav_run::RunConfig& cfg, AuxTask task, const nav_run::Ranks& group)
 {
     if (task == AuxTask::view_synthesis) return run_one<Env, Net, AuxTask::view_synthesis>(cfg, group);
     if constexpr (AllTasks) {
@@ -70,7 +70,7 @@ bool run_net(const nav_run::RunConfig& cfg, AuxTask task, const DataParallel& gr
 }
 
 template <class Env, std::size_t Base, bool AllTasks, bool AllNets>
-bool run_env(const nav_run::RunConfig& cfg, const DataParallel& group)
+bool run_env(const nav_run::RunConfig& cfg, const nav_run::Ranks& group)
 {
     using Img = typename Env::image_shape;
     const AuxTask task = rl::aux_task_from_name(cfg.extractor);
@@ -95,7 +95,7 @@ bool run_env(const nav_run::RunConfig& cfg, const DataParallel& group)
     return false;
 }
 
-bool dispatch(const nav_run::RunConfig& cfg, const DataParallel& group)
+bool dispatch(const nav_run::RunConfig& cfg, const nav_run::Ranks& group)
 {
     using sim::NavEnv;
     using sim::Terrain;
@@ -115,7 +115,7 @@ bool dispatch(const nav_run::RunConfig& cfg, const DataParallel& group)
 }
 }  // namespace
 
-int train(int argc, char** argv, const DataParallel& group)
+int train(int argc, char** argv, const nav_run::Ranks& group)
 {
     auto cfg = io::config_from_string<nav_run::RunConfig>(embedded_config);
     const auto args = cli::parse(cfg, argc, argv,
@@ -126,7 +126,7 @@ int train(int argc, char** argv, const DataParallel& group)
                                   "aux_loss.png (each also .svg) and per seed log.jsonl and checkpoint.bin (a re-run resumes).",
                                   "train_navigation --extractor=autoencoder --steps=20000 --out=results/ae\n"
                                   "train_navigation --steps=1000000 --seeds=[1,2,3,4] --agent.n_envs=1 --agent.ppo.n_steps=2048\n"
-                                  "mpirun -np 2 train_navigation --extractor=none --agent.n_envs=2 --threads=1   # data-parallel"});
+                                  "mpirun -np 2 train_navigation --agent.n_envs=2 --threads=2   # data-parallel"});
     if (args.quiet) cfg.progress = false;
     if (!dispatch(cfg, group)) {
         std::fprintf(stderr, "train_navigation: the setup '%s' is not compiled into this build; rebuild with -DPARALLAX_NAV_ALL=1 "
@@ -140,13 +140,13 @@ int main(int argc, char** argv)
 {
 #if PARALLAX_EXAMPLES_MPI
     if (cli::launched_by_mpirun()) {  // a failing rank ends the job with its message (dist::run_ranks)
-        dist::Environment env(argc, argv);
-        const dist::Communicator world;
-        return dist::run_ranks(world, [&] { return train(argc, argv, dist::data_parallel(world)); });
+        dist::Environment env(argc, argv, MPI_THREAD_MULTIPLE);  // the asynchronous auxiliary trainer's thread runs collectives too
+        const dist::Communicator world, aux = world.duplicate();
+        return dist::run_ranks(world, [&] { return train(argc, argv, {dist::data_parallel(world), dist::data_parallel(aux)}); });
     }
 #endif
     try {
-        return train(argc, argv, DataParallel{});
+        return train(argc, argv, {});
     } catch (const std::exception& e) {
         std::fprintf(stderr, "train_navigation: %s\n", e.what());
         return 1;

@@ -4,7 +4,11 @@
 # last bit (training log, evaluations, final episodes and masked rows), and a 2-rank run stopped after
 # 128 steps and resumed must give the uninterrupted run's numbers; each rank steps its own
 # environments and all run the same PPO update on the gathered rollout (rl/nav_ppo.hpp). Short
-# episodes (env.time_limit) so that time-limit truncation and its bootstrap happen.
+# episodes (env.time_limit) so that time-limit truncation and its bootstrap happen. Then the view-
+# synthesis agent (an auxiliary trainer on its own thread, its gradients all-reduced over a second
+# communicator; BatchNorm makes it the one-process agent only up to per-rank batch statistics): two
+# 2-rank runs must give the same numbers, and its auxiliary loss must be finite. (Its resume is the
+# same code path as above; the stop-at-128 trick does not apply, the trainer's lr schedule spans --steps.)
 # Registered as a test when the examples are built with MPI (examples/CMakeLists.txt).
 #   scripts/check_navigation_mpi.sh BUILD_DIR
 set -eu
@@ -23,8 +27,11 @@ $mpi "$bin" $common --agent.n_envs=2 --out="$tmp/resumed" --steps=128 >/dev/null
 rm "$tmp/resumed/seed_3/result.json"
 $mpi "$bin" $common --agent.n_envs=2 --out="$tmp/resumed" >"$tmp/resumed.log"
 grep -q "resumed at step 128" "$tmp/resumed.log"
+vs="--extractor=view_synthesis --agent.n_envs=2 --agent.aux.every=4 --agent.aux.batch=4 --threads=2"
+$mpi "$bin" $common $vs --out="$tmp/vs" >/dev/null
+$mpi "$bin" $common $vs --out="$tmp/vs_again" >/dev/null
 python3 - "$tmp" <<'PY'
-import json, sys
+import json, math, sys
 def run(name):
     log = [json.loads(l) for l in open(f"{sys.argv[1]}/{name}/seed_3/log.jsonl")]
     for r in log:
@@ -42,4 +49,10 @@ if l1 != l2 or r1 != r2:
 if l3 != l2 or r3 != r2:
     sys.exit("2-RANK RESUME MISMATCH")
 print("2 ranks x 2 envs = 1 process x 4 envs, bit for bit; 2-rank resume exact")
+(lv, rv), (lr, rr) = run("vs"), run("vs_again")
+aux = [r["aux_loss"] for r in lv if r["type"] == "train"]
+assert all(a is not None and math.isfinite(a) for a in aux), aux
+if lv != lr or rv != rr:
+    sys.exit("VIEW-SYNTHESIS ON 2 RANKS IS NOT DETERMINISTIC")
+print(f"view synthesis on 2 ranks: aux loss {aux[0]:.4f} -> {aux[-1]:.4f}; the same numbers twice")
 PY

@@ -174,8 +174,33 @@ TEST_CASE("NavPpo: 2 data-parallel ranks of 2 environments are one agent of 4, b
     c.ppo.normalize_rewards = true;       // the return normaliser folds every environment's reward in order
     check_two_ranks_are_one_agent<rl::NavPpo<Env, Depth>>(c);
     check_two_ranks_are_one_agent<rl::NavPpo<Env, E2e>>(small_config());  // images gathered for the encoder's update
-    rl::NavPpo<Env, Fx> aux(small_config(), short_episodes(), 1, 24);
-    CHECK_THROWS_AS(aux.distribute(ThreadGroup{}.rank(0)), parallax::Error);  // not data-parallel yet
+}
+
+TEST_CASE("NavPpo: data-parallel auxiliary training keeps every rank's extractor the same, and sees every rank's frames")
+{
+    // Each rank trains on its share of every batch of the gathered frames; with BatchNorm the shares'
+    // batch statistics differ from the whole batch's, so the comparison is between the ranks (the same
+    // bits: one all-reduce, one AdamW step) and against the frame count of the 4-environment agent.
+    using Agent = rl::NavPpo<Env, Fx>;
+    rl::NavPpoConfig c = small_config();
+    c.aux.batch = 4, c.aux.every = 4;
+    Agent r0(c, short_episodes(), 21, 48), r1(c, short_episodes(), 21, 48);
+    ThreadGroup rollout, aux;  // the asynchronous trainer's thread has a group of its own
+    std::thread other([&] {
+        r1.distribute(rollout.rank(1), aux.rank(1));
+        for (int k = 0; k < 2; ++k) r1.rollout([](std::uint64_t) {}), r1.update();
+    });
+    r0.distribute(rollout.rank(0), aux.rank(0));
+    for (int k = 0; k < 2; ++k) r0.rollout([](std::uint64_t) {}), r0.update();
+    other.join();
+    const Snapshot<Agent> s0(r0), s1(r1);
+    CHECK(s0.tensors == s1.tensors);
+    CHECK(s0.state == s1.state);
+    CHECK(std::isfinite(r0.stats().aux_loss));
+    Agent alone(c, short_episodes(), 21, 48);
+    const Snapshot<Agent> before(alone);
+    CHECK(s0.tensors != before.tensors);  // trained
+    CHECK_THROWS_AS(alone.distribute(rollout.rank(0)), parallax::Error);  // an auxiliary extractor needs the trainer's group
 }
 
 TEST_CASE("NavPpo: a rollout and an update on [features, nav]")

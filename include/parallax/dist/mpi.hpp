@@ -128,6 +128,16 @@ public:
 
     void barrier() const { check(MPI_Barrier(comm_), "MPI_Barrier"); }
 
+    // The same ranks on a communicator of their own (MPI_Comm_dup), whose messages never meet this
+    // one's: for collectives that another thread runs at the same time (with MPI_THREAD_MULTIPLE). MPI
+    // frees it at MPI_Finalize.
+    Communicator duplicate() const
+    {
+        MPI_Comm dup = MPI_COMM_NULL;
+        check(MPI_Comm_dup(comm_, &dup), "MPI_Comm_dup");
+        return Communicator(dup);
+    }
+
     template <class T>
     void broadcast(T* data, std::size_t n, int from = 0) const
     {

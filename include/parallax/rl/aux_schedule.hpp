@@ -77,6 +77,15 @@ public:
 
     bool async() const noexcept { return async_; }
 
+    // Data parallel (AuxTrainer::distribute). Async: the trainer's thread calls dp's collectives while
+    // the caller's thread may call its own, so dp must be a group of its own (dist: a duplicated
+    // communicator, and MPI initialised with MPI_THREAD_MULTIPLE).
+    void distribute(DataParallel dp)
+    {
+        PARALLAX_ASSERT(!worker_.joinable(), "parallax::rl::AuxSchedule::distribute: call it between rollouts");
+        trainer_->distribute(std::move(dp));
+    }
+
     // Announces the `frames` frames that will arrive before finish() (async: starts the worker).
     void begin(std::size_t frames)
     {

@@ -5,12 +5,18 @@
 // (colour jitter with p = 0.5, one jitter per pair), learning rate from 1e-3 to 1e-6 by a constant factor
 // over the run (ExponentialLr). View synthesis draws one direction per batch (Decision 7). The frame ring,
 // counters and RNG are plain state, so a checkpoint restores the trainer exactly.
+// Data parallel (`distribute`, core/data_parallel.hpp): every rank adds the same frames (all ranks'
+// environments, in order) and trains on its share of each batch (jitter drawn per global pair); the
+// gradients and the loss meet in one all-reduce and every rank takes the same AdamW step. BatchNorm's
+// batch statistics are each share's own (as PyTorch DDP without SyncBatchNorm), its running statistics
+// rank 0's, broadcast after each update.
 //   parallax::rl::AuxTrainer trainer(extractor, cfg, total_updates, seed, &pool);
 //   trainer.add(left.rgb.data(), right.rgb.data(), left.depth.data()); trainer.step();
 #pragma once
 
 #include "parallax/config.hpp"
 #include "parallax/core/context.hpp"
+#include "parallax/core/data_parallel.hpp"
 #include "parallax/core/random.hpp"
 #include "parallax/core/tensor.hpp"
 #include "parallax/core/thread_pool.hpp"
@@ -24,6 +30,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 namespace parallax::rl {
@@ -74,6 +82,22 @@ public:
         in_right_.resize(cfg.batch);
     }
 
+    // Trains as one rank of `dp` from here on, from rank 0's weights (broadcast now). Each rank needs at
+    // least one frame of a batch.
+    void distribute(DataParallel dp)
+    {
+        dp.validate();
+        PARALLAX_ASSERT(std::size_t(dp.size) <= cfg_.batch, "parallax::rl::AuxTrainer::distribute: more ranks than frames in a batch");
+        dp_ = std::move(dp);
+        buffers_.clear();
+        if (!dp_.distributed()) return;
+        fx_.visit_parameters([&](std::string_view, auto& p) { dp_.broadcast(p.value.data(), p.value.size() * sizeof(float)); });
+        fx_.visit_buffers([&](std::string_view, auto& t) {
+            dp_.broadcast(t.data(), t.size() * sizeof(*t.data()));
+            buffers_.push_back({t.data(), t.size() * sizeof(*t.data())});
+        });
+    }
+
     // One stereo frame: RGB8 (H, W, 3) left and right, depth (H, W) of the left view in metres.
     void add(const std::uint8_t* left, const std::uint8_t* right, const float* depth)
     {
@@ -94,21 +118,35 @@ public:
         if (c_[1] < cfg_.every || c_[0] < cfg_.batch) return false;
         c_[1] = 0;
         Rng r = rng_.split(c_[2]);
-        // Augment copies, so the ring keeps the raw frames (a later batch may reuse them).
-        in_left_ = left_;
-        in_right_ = right_;
+        // Augment copies (this rank's share of the ring: all of it in one process), so the ring keeps
+        // the raw frames (a later batch may reuse them).
+        const auto [first, last] = dp_.share(cfg_.batch);
+        const std::size_t m = last - first;
+        in_left_.resize(m);
+        in_right_.resize(m);
+        std::copy_n(left_.sample(first), m * image_shape::size, in_left_.data());
+        std::copy_n(right_.sample(first), m * image_shape::size, in_right_.data());
         vision::StereoAugment aug;
         aug.flip = 0.0;  // a flip would mirror the scene the policy must steer in; only colour changes
         aug.jitter = cfg_.jitter;
         Rng r_aug = r.split(0);
-        for (std::size_t b = 0; b < cfg_.batch; ++b) aug(in_left_, in_right_, b, r_aug.split(b));
+        for (std::size_t b = 0; b < m; ++b) aug(in_left_, in_right_, b, r_aug.split(first + b));
         Rng r_dir = r.split(1);
         const float direction = cfg_.bidirectional && r_dir.bernoulli(0.5) ? 1.f : 0.f;
         opt_.set_lr(schedule_(c_[2]));
         opt_.zero_grad();
         Context train{Mode::train, pool_, r.split(2)};
-        last_loss_ = fx_.loss_and_backward(in_left_, in_right_, depth_.data(), direction, train);
+        train.first_sample = first;
+        last_loss_ = fx_.loss_and_backward(in_left_, in_right_, depth_.data() + first * pixels, direction, train);
+        if (dp_.distributed()) {  // the loss and the gradients are means over this share: weight them by its size
+            const float w = float(m) / float(cfg_.batch);
+            opt_.params().all_reduce_grads(dp_, w, flat_);
+            float loss = float(last_loss_) * w;
+            dp_.sum(&loss, 1);
+            last_loss_ = loss;
+        }
         opt_.step();
+        for (const auto& [data, bytes] : buffers_) dp_.broadcast(data, bytes);
         ++c_[2];
         loss_[0] += last_loss_;
         loss_[1] += 1;
@@ -154,6 +192,9 @@ private:
     std::array<std::uint64_t, 3> c_{};     // frames added, frames since the last update, updates
     std::array<double, 2> loss_{};         // sum and count of losses since take_mean_loss()
     double last_loss_ = NAN;
+    DataParallel dp_;                                  // one process unless distribute() was called
+    std::vector<std::pair<void*, std::size_t>> buffers_;  // distributed: the extractor's buffers, broadcast after each update
+    std::vector<float> flat_;                          // distributed: the gradients, flat
 };
 
 }  // namespace parallax::rl

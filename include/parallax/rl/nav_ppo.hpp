@@ -20,7 +20,10 @@
 // environment order, and runs the same PPO update on it. R ranks x E environments is therefore the
 // G-environment agent of one process, to the last bit (noise and episodes are drawn per global
 // environment), and a checkpoint is the same file either way (any rank may write it; all hold it).
-// The auxiliary extractors are not data-parallel yet: distribute refuses them.
+// Auxiliary extractors: the frames are gathered too, every rank's trainer sees all G environments'
+// frames in order and trains on its share of each batch (rl/aux_trainer.hpp), so the extractor's
+// weights stay the same on every rank; that part is the one-process agent up to the order of the
+// gradient additions and BatchNorm's per-share batch statistics, not to the bit.
 //   parallax::rl::NavPpo<IndoorNavEnv, Extractor> agent(cfg, env_params, seed, total_steps, &pool);
 //   agent.rollout(on_step); agent.update();   auto eps = agent.evaluate(10, eval_seed);
 #pragma once
@@ -175,14 +178,16 @@ public:
 
     // Steps this rank's environments as global environments [rank E, (rank + 1) E) of a G = size E
     // agent (see the header comment), from rank 0's parameters. Call right after construction, before
-    // a checkpoint is loaded (the loaded state is the G-environment agent's).
-    void distribute(DataParallel dp)
+    // a checkpoint is loaded (the loaded state is the G-environment agent's). `aux`: the same ranks as
+    // `dp`, for the auxiliary trainer's gradients; with the asynchronous schedule it must be a group of
+    // its own (its thread runs collectives while this one does: dist, a duplicated communicator).
+    void distribute(DataParallel dp, DataParallel aux = {})
     {
         dp.validate();
         PARALLAX_ASSERT(counters_[0] == 0, "parallax::rl::NavPpo::distribute: call it before the first rollout");
-        PARALLAX_ASSERT(!auxiliary || !dp.distributed(),
-                        "parallax::rl::NavPpo::distribute: the auxiliary extractors are not data-parallel yet (issue 16); "
-                        "the study programs shard (setup, seed) runs over ranks instead");
+        PARALLAX_ASSERT(!auxiliary || (aux.size == dp.size && aux.rank == dp.rank),
+                        "parallax::rl::NavPpo::distribute: an auxiliary extractor needs the auxiliary trainer's group (the same ranks)");
+        if constexpr (auxiliary) aux_->distribute(std::move(aux));
         dp_ = std::move(dp);
         const std::size_t n = envs_.size(), g = n * std::size_t(dp_.size);
         first_env_ = n * std::size_t(dp_.rank);
@@ -245,10 +250,12 @@ public:
                 dp_.gather(local_images_.data(), n * image_bytes, images_.data() + row * image_bytes);
             }
             if constexpr (auxiliary) {
-                for (std::size_t e = 0; e < n; ++e) {
-                    const auto& l = envs_[e].left_frame();
-                    aux_->add(l.rgb.data(), env_params_.render_right ? envs_[e].right_frame().rgb.data() : nullptr, l.depth.data());
-                }
+                if (dp_.distributed()) add_gathered_frames();
+                else
+                    for (std::size_t e = 0; e < n; ++e) {
+                        const auto& l = envs_[e].left_frame();
+                        aux_->add(l.rgb.data(), env_params_.render_right ? envs_[e].right_frame().rgb.data() : nullptr, l.depth.data());
+                    }
                 tm.aux += lap(t);
             }
             parallel_for(pool_, n, [&](std::size_t b, std::size_t end) {
@@ -620,6 +627,30 @@ private:
         dp_.gather(local_bootstrap_.data(), n, bootstrap_all_.data());
     }
 
+    // Every rank's frames (left RGB, right RGB when rendered, left depth), gathered and added to the
+    // auxiliary trainer in environment order: each rank's trainer sees what one process's would.
+    void add_gathered_frames()
+    {
+        const std::size_t n = envs_.size(), g_envs = global_envs(), rgb = image_bytes;
+        const bool right = env_params_.render_right;
+        frames_mine_.resize(n * rgb * 2);
+        depth_mine_.resize(n * pixels);
+        for (std::size_t e = 0; e < n; ++e) {
+            std::copy_n(envs_[e].left_frame().rgb.data(), rgb, frames_mine_.data() + e * rgb);
+            if (right) std::copy_n(envs_[e].right_frame().rgb.data(), rgb, frames_mine_.data() + (n + e) * rgb);
+            std::copy_n(envs_[e].left_frame().depth.data(), pixels, depth_mine_.data() + e * pixels);
+        }
+        frames_all_.resize(g_envs * rgb * 2);
+        depth_all_.resize(g_envs * pixels);
+        dp_.gather(frames_mine_.data(), n * rgb * 2, frames_all_.data());  // rank r's block: its left frames, then its right
+        dp_.gather(depth_mine_.data(), n * pixels, depth_all_.data());
+        for (std::size_t g = 0; g < g_envs; ++g) {
+            const std::size_t r = g / n, e = g % n;
+            const std::uint8_t* block = frames_all_.data() + r * n * rgb * 2;
+            aux_->add(block + e * rgb, right ? block + (n + e) * rgb : nullptr, depth_all_.data() + g * pixels);
+        }
+    }
+
     // Each feature's observed range over every rank's environments (min and max: any order gives the same).
     void merge_feature_ranges()
     {
@@ -690,7 +721,8 @@ private:
     // Scratch, sized once: nothing in the step loop allocates after the first rollout.
     std::vector<StepRecord> steps_, all_steps_;
     std::vector<float> local_actions_, local_log_probs_, local_bootstrap_, bootstrap_all_, raw_all_, range_mine_, range_all_;
-    std::vector<std::uint8_t> local_images_;
+    std::vector<std::uint8_t> local_images_, frames_mine_, frames_all_;
+    std::vector<float> depth_mine_, depth_all_;
     std::vector<std::size_t> local_which_;
     Tensor<ObsShape> last_x_;
     std::vector<NavEpisode> finished_;
