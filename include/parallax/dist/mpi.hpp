@@ -177,23 +177,29 @@ public:
         // in rank order, and MPI_Allgather hands the summed chunks to everyone. Every element is added in
         // the same order on one rank, so all ranks get the same bits, and each rank sends and receives
         // 2 (size - 1) / size of the buffer (a ring all-reduce's volume), not size times it on rank 0.
-        // Pieces of at most 1 Mi elements per rank keep the scratch (2 pieces) small and the counts in int.
+        // Pieces of at most 1 Mi elements per rank bound the scratch and keep the counts in int; the
+        // scratch is kept per thread (a fresh 8 MB buffer per call costs more in page faults than the
+        // transfer), and a piece that divides evenly is sent from and gathered into the buffer itself.
         const std::size_t ranks = std::size_t(size_), piece = ranks << 20;
-        std::vector<T> send, recv, mine;
+        thread_local std::vector<T> send, recv;
         for (std::size_t at = 0; at < n; at += piece) {
             const std::size_t m = std::min(piece, n - at), c = (m + ranks - 1) / ranks;
-            send.assign(ranks * c, T(0));
-            std::copy_n(data + at, m, send.begin());
+            const bool even = m == ranks * c;
+            if (!even) {
+                send.assign(ranks * c, T(0));
+                std::copy_n(data + at, m, send.begin());
+            }
+            T* out = even ? data + at : send.data();  // rank r's summed chunk goes to out + r c, then is gathered in place
             recv.resize(ranks * c);
-            mine.resize(c);
-            check(MPI_Alltoall(send.data(), int(c), detail::datatype<T>(), recv.data(), int(c), detail::datatype<T>(), comm_), "MPI_Alltoall");
+            check(MPI_Alltoall(out, int(c), detail::datatype<T>(), recv.data(), int(c), detail::datatype<T>(), comm_), "MPI_Alltoall");
+            T* mine = out + std::size_t(rank_) * c;
             for (std::size_t i = 0; i < c; ++i) {
                 T sum = recv[i];
                 for (std::size_t r = 1; r < ranks; ++r) sum += recv[r * c + i];
                 mine[i] = sum;
             }
-            check(MPI_Allgather(mine.data(), int(c), detail::datatype<T>(), send.data(), int(c), detail::datatype<T>(), comm_), "MPI_Allgather");
-            std::copy_n(send.begin(), m, data + at);
+            check(MPI_Allgather(MPI_IN_PLACE, 0, MPI_DATATYPE_NULL, out, int(c), detail::datatype<T>(), comm_), "MPI_Allgather");
+            if (!even) std::copy_n(send.begin(), m, data + at);
         }
     }
     template <class T>
