@@ -6,11 +6,11 @@ foreach(src ${PARALLAX_EXAMPLE_SOURCES})
     target_link_libraries(${name} PRIVATE parallax::parallax)
     target_compile_options(${name} PRIVATE ${PARALLAX_WARNINGS} ${PARALLAX_FAST_FLAGS})
 endforeach()
-# Under mpirun the navigation study shards itself over the ranks and train_navigation and
+# Under mpirun the two study programs shard their runs over the ranks and train_navigation and
 # train_view_synthesis train data-parallel, when MPI is there (each initialises MPI only when mpirun started it, so the same
 # binary runs alone as before).
 if(TARGET parallax::mpi)
-    foreach(name reproduce_navigation train_navigation train_view_synthesis)
+    foreach(name reproduce_navigation reproduce_view_synthesis train_navigation train_view_synthesis)
         target_link_libraries(${name} PRIVATE parallax::mpi)
         target_compile_definitions(${name} PRIVATE PARALLAX_EXAMPLES_MPI=1)
     endforeach()

@@ -10,6 +10,9 @@
 // Each setup trains in <out>/runs/<key>/ (checkpoint.bin, result.json); --time_budget stops at a
 // checkpoint and a re-run with the same --out resumes exactly, so the report is the same as an
 // uninterrupted run's. Writes <out>/<study>.md, <out>/<study>.json and <out>/figures/<study>_*.png.
+// Under mpirun (built with MPI) each rank trains every N-th setup and rank 0 gathers the rows (no shared
+// file system needed for them) and writes the report, the same report as one process's.
+//   mpirun -np 4 reproduce_view_synthesis --study=architectures --data=/tmp/stereo64 --threads=1
 //   make_stereo_dataset --size=64 --train=5000 --test=1000 --out=/tmp/stereo64
 //   reproduce_view_synthesis --study=architectures --data=/tmp/stereo64 --epochs=8 --out=results/view_synthesis
 #include "cli.hpp"
@@ -27,6 +30,9 @@
 #include "parallax/vision/depth_metrics.hpp"
 #include "parallax/vision/stereo_loader.hpp"
 #include "parallax/vision/view_synthesis_trainer.hpp"
+#if PARALLAX_EXAMPLES_MPI
+#include "parallax/dist/mpi.hpp"
+#endif
 
 #include <array>
 #include <chrono>
@@ -34,6 +40,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <memory>
 #include <span>
 
@@ -562,15 +569,23 @@ std::string thesis_text(const StudyConfig& cfg, const Setup& s, double baseline,
     return b;
 }
 
-int main(int argc, char** argv)
-try {
+#if PARALLAX_EXAMPLES_MPI
+using World = dist::Communicator;
+#else
+struct World {};
+#endif
+
+// world: mpirun's ranks, or null for one process.
+int study(int argc, char** argv, [[maybe_unused]] const World* world)
+{
     const auto session_start = Clock::now();
     StudyConfig cfg;  // (cli.hpp: --help, --quiet; a '-' in a key reads as '_', so --time-budget works)
     cli::parse(cfg, argc, argv,
                {"reproduce_view_synthesis",
                 "the thesis's view-synthesis tables (architectures: Table III; augmentation: Table VI; loss: Table VII; depth: Table II's "
                 "protocol) with copy / median-shift / true-warp reference rows; resumable; writes <out>/<study>.{md,json} and figures",
-                "reproduce_view_synthesis --study=architectures --data=/tmp/stereo64 --pairs=[1000,200] --epochs=4 --time-budget=3600"});
+                "reproduce_view_synthesis --study=architectures --data=/tmp/stereo64 --pairs=[1000,200] --epochs=4 --time-budget=3600\n"
+                "mpirun -np 4 reproduce_view_synthesis --study=architectures --data=/tmp/stereo64 --threads=1   # a rank per setup"});
     if (cfg.pairs.size() != 2) throw io::Error("format", "command line", "--pairs is [train, test], e.g. --pairs=[5000,1000]");
     ThreadPool pool(cfg.threads ? cfg.threads : default_thread_count());
 
@@ -585,6 +600,34 @@ try {
     for (const auto& p : paths) data.push_back(open_dataset(p, cfg));
     const auto setups = setups_of(cfg, data);
 
+    // This process's setups (every one alone; rank r of N: setups r, r + N, ...), in order; after one
+    // is stopped by the time budget the rest wait for the next session.
+    int rank = 0, ranks = 1;
+#if PARALLAX_EXAMPLES_MPI
+    if (world) rank = world->rank(), ranks = world->size();
+#endif
+    std::map<std::string, io::Json> trained;  // setup key -> its row (null: not finished)
+    bool mine_finished = true;
+    for (std::size_t i = 0; i < setups.size(); ++i) {
+        if (int(i % std::size_t(ranks)) != rank) continue;
+        const Setup& s = setups[i];
+        const Dataset& d = *std::find_if(data.begin(), data.end(), [&](const Dataset& x) { return x.path == s.dataset; });
+        std::printf("%s: %s on %s\n", cfg.study.c_str(), s.net.c_str(), d.name.c_str());
+        io::Json row = mine_finished ? runner(s.net, cfg)(cfg, s, d, pool, session_start) : io::Json();
+        if (row.is_null()) mine_finished = false;
+        trained[s.key] = row;
+    }
+#if PARALLAX_EXAMPLES_MPI
+    if (world && ranks > 1) {  // rank 0 gathers every rank's rows; the others are done
+        const auto all = world->gather(io::Json(trained).dump());
+        if (rank != 0) return mine_finished ? 0 : 3;
+        for (const auto& text : all) {
+            const io::Json rows = io::Json::parse(text);  // named: items() of a temporary would dangle in the loop
+            for (const auto& [key, row] : rows.items()) trained[key] = row;
+        }
+    }
+#endif
+
     io::Json rep = {{"program", "reproduce_view_synthesis"}, {"study", cfg.study}, {"datasets", io::Json::array()}};
     bool finished = true;
     for (const auto& d : data) {
@@ -596,8 +639,7 @@ try {
                 if (r["reference"] == "real_right") r["thesis"] = "0.136 / 5.954 / 0.857";
         for (const auto& s : setups) {
             if (s.dataset != d.path) continue;
-            std::printf("%s: %s on %s\n", cfg.study.c_str(), s.net.c_str(), d.name.c_str());
-            io::Json row = finished ? runner(s.net, cfg)(cfg, s, d, pool, session_start) : io::Json();
+            io::Json row = trained.at(s.key);
             if (row.is_null()) {
                 finished = false;
                 row = {{"net", s.net}, {"variant", s.variant}, {"finished", false}};
@@ -648,7 +690,21 @@ try {
     io::write_file_atomic(fs::path(cfg.out) / (cfg.study + ".md"), report_md(cfg, rep));
     std::printf("%s: %s/%s.md\n", finished ? "done" : "stopped (re-run the same command to continue)", cfg.out.c_str(), cfg.study.c_str());
     return finished ? 0 : 3;
-} catch (const std::exception& e) {
-    std::fprintf(stderr, "\nreproduce_view_synthesis: %s\n", e.what());
-    return 1;
+}
+
+int main(int argc, char** argv)
+{
+#if PARALLAX_EXAMPLES_MPI
+    if (cli::launched_by_mpirun()) {  // a failing rank ends the job with its message (dist::run_ranks)
+        dist::Environment env(argc, argv);
+        const dist::Communicator world;
+        return dist::run_ranks(world, [&] { return study(argc, argv, &world); });
+    }
+#endif
+    try {
+        return study(argc, argv, nullptr);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "\nreproduce_view_synthesis: %s\n", e.what());
+        return 1;
+    }
 }

@@ -23,8 +23,15 @@ while :; do
 done
 grep -q "resumed" "$tmp/session.log" || { echo "the last session did not resume"; exit 1; }
 [ "$n" -ge 3 ] || { echo "the time budget never stopped the run ($n sessions)"; exit 1; }
+two="--study=architectures --data=$tmp/data --nets=[\"cnn_ed\",\"swin_ed\"] --pairs=[24,8] --epochs=1 --warmup_epochs=1 --threads=1 \
+  --curve_images=4 --figure_pairs=2"
+if command -v mpirun >/dev/null 2>&1 && ldd "$bin" | grep -q libmpi; then
+    "$bin" $two --out="$tmp/one" >/dev/null
+    OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 1 "$bin" $two --out="$tmp/mpi" \
+        : -np 1 "$bin" $two --out="$tmp/mpi_rank1" >/dev/null
+fi
 python3 - "$tmp/a/architectures.json" "$tmp/b/architectures.json" "$n" <<'PY'
-import json, sys
+import json, os, sys
 def strip(j):  # timings differ between runs by nature
     if isinstance(j, dict): return {k: strip(v) for k, v in j.items() if k not in ("timing",)}
     if isinstance(j, list): return [strip(v) for v in j]
@@ -38,4 +45,11 @@ if a != b or not a["finished"]:
     print("RESUME MISMATCH")
     sys.exit(1)
 print("resume exact")
+d = os.path.dirname(os.path.dirname(sys.argv[1]))
+if os.path.exists(f"{d}/mpi/architectures.json"):
+    one, mpi = (strip(json.load(open(f"{d}/{n}/architectures.json"))) for n in ("one", "mpi"))
+    if one != mpi or not one["finished"] or not os.path.exists(f"{d}/mpi_rank1/runs"):
+        print("MPI SHARDING MISMATCH")
+        sys.exit(1)
+    print("mpirun -np 2 sharded: the one-process report")
 PY
