@@ -1,10 +1,15 @@
-// bench/dist: strong scaling of data-parallel view-synthesis training over MPI ranks
-// (vision::ViewSynthesisTrainer::distribute, dist::data_parallel): one global batch of 8 at 64x64, CPU
+// bench/dist: strong scaling of data-parallel training over MPI ranks (dist::data_parallel).
+// View synthesis (vision::ViewSynthesisTrainer::distribute): one global batch of 8 at 64x64, CPU
 // presets of the CNN and Swin encoder-decoders, timed per step on R ranks of 1 thread each against one
 // process with 1 thread and with R threads (run on rank 0 alone while the others wait), with the
 // gradient all-reduce's share of the step, the bytes each rank moves per step, and an estimate of
 // weak scaling to 8, 64 and 512 ranks on 10 and 100 Gbit/s links (communication not overlapped with
 // compute; latency 5 us per message, 2 (R - 1) messages per all-reduce piece).
+// Navigation (rl::NavPpo::distribute, 32x32 indoor, 4 environments in all, rollouts of 128 vector steps
+// + the PPO update): environment steps per second of one process (1 thread, and with the view-synthesis
+// trainer on a thread of its own: the asynchronous schedule) against R ranks of 1 thread with 4 / R
+// environments each, for the privileged ground-truth-depth agent (no auxiliary net: rendering,
+// simulation and PPO) and the view-synthesis agent (the auxiliary step split across the ranks).
 //   mpirun -np 2 build/bench/data_parallel_bench          # 2 ranks; -np 1 measures one process only
 //   mpirun -np 2 build/bench/data_parallel_bench 20       # steps per timed run (default 12)
 #include "bench.hpp"
@@ -12,6 +17,10 @@
 #include "parallax/dist/mpi.hpp"
 #include "parallax/nets/cnn_encoder_decoder.hpp"
 #include "parallax/nets/swin_encoder_decoder.hpp"
+#include "parallax/rl/feature_extractor.hpp"
+#include "parallax/rl/ground_truth_depth.hpp"
+#include "parallax/rl/nav_ppo.hpp"
+#include "parallax/sim/nav_env.hpp"
 #include "parallax/vision/view_synthesis_trainer.hpp"
 
 #include <algorithm>
@@ -121,6 +130,46 @@ void row(const char* name, const dist::Communicator& world, const RandomPairs& d
         }
 }
 
+// Environment steps per second of 2 timed rollouts + updates (after one untimed) with `envs` environments
+// on this process; `group` null: alone.
+template <class Extractor>
+double nav_steps_per_second(std::size_t envs, const char* schedule, const DataParallel* group)
+{
+    using Env = sim::NavEnv<sim::Terrain::indoor, 32>;
+    rl::NavPpoConfig cfg;
+    cfg.n_envs = envs;
+    cfg.ppo.n_steps = 128;
+    cfg.aux_schedule = schedule;
+    ThreadPool pool(1);
+    auto params = sim::NavEnvParams::indoor();
+    params.render_right = rl::NavPpo<Env, Extractor>::auxiliary;
+    auto agent = std::make_unique<rl::NavPpo<Env, Extractor>>(cfg, params, 1, 1'000'000, &pool);
+    if (group) agent->distribute(*group, *group);  // sync schedule: the trainer runs on this thread, one group serves both
+    agent->rollout([](std::uint64_t) {});
+    agent->update();
+    const double a = now();
+    for (int r = 0; r < 2; ++r) agent->rollout([](std::uint64_t) {}), agent->update();
+    return double(2 * cfg.ppo.n_steps * agent->global_envs()) / (now() - a);
+}
+
+template <class Extractor>
+void nav_row(const char* name, const dist::Communicator& world)
+{
+    const int ranks = world.size();
+    double one = 0, async = 0;
+    if (world.root()) {
+        one = nav_steps_per_second<Extractor>(4, "sync", nullptr);
+        if (rl::NavPpo<sim::NavEnv<sim::Terrain::indoor, 32>, Extractor>::auxiliary) async = nav_steps_per_second<Extractor>(4, "async", nullptr);
+    }
+    world.barrier();
+    const DataParallel group = dist::data_parallel(world);
+    const double dp = ranks > 1 && 4 % ranks == 0 ? nav_steps_per_second<Extractor>(std::size_t(4 / ranks), "sync", &group) : one;
+    if (!world.root()) return;
+    char a[32] = "-";
+    if (async > 0) std::snprintf(a, sizeof a, "%.0f", async);
+    std::printf("%-22s %12.0f %14s %14.0f %8.2fx\n", name, one, a, dp, dp / one);
+}
+
 }  // namespace
 
 int main(int argc, char** argv)
@@ -128,7 +177,8 @@ int main(int argc, char** argv)
     bench::help(argc, argv,
                 "data_parallel_bench [STEPS]: data-parallel view-synthesis training steps (global batch 8, 64x64, CNN and Swin\n"
                 "encoder-decoder CPU presets) on the mpirun ranks (1 thread each) against one process with 1 and with R threads,\n"
-                "the gradient all-reduce's share, bytes per rank per step, and a weak-scaling estimate for 8-512 ranks.\n"
+                "the gradient all-reduce's share, bytes per rank per step, and a weak-scaling estimate for 8-512 ranks; then\n"
+                "data-parallel navigation (32x32, 4 environments in all) in environment steps/s against one process.\n"
                 "  mpirun -np 2 data_parallel_bench\n");
     dist::Environment env(argc, argv);
     const dist::Communicator world;
@@ -148,5 +198,11 @@ int main(int argc, char** argv)
         }
         row<CnnEncoderDecoderCpu<Image>>("cnn_ed (cpu preset)", world, data, steps);
         row<SwinEncoderDecoderCpu<Image>>("swin_ed (cpu preset)", world, data, steps);
+        if (world.root())
+            std::printf("\n# navigation, 32x32 indoor, 4 environments in all, environment steps/s (rollouts of 128 steps + PPO update)\n"
+                        "%-22s %12s %14s %14s %9s\n", "agent", "1 proc 1 thr", "1 proc async", (std::to_string(world.size()) + " ranks sync").c_str(),
+                        "speedup");
+        nav_row<rl::GroundTruthDepth<Shape<32, 32, 3>>>("ground_truth_depth", world);
+        nav_row<rl::AuxFeatureExtractor<CnnEncoderDecoderCpu<Shape<32, 32, 3>>, rl::AuxTask::view_synthesis>>("view_synthesis", world);
     });
 }
