@@ -6,11 +6,12 @@
 #include "parallax/rl/ground_truth_depth.hpp"
 #include "parallax/sim/nav_env.hpp"
 
+#include "../core/thread_group.hpp"
+
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <array>
-#include <barrier>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -88,46 +89,6 @@ struct Snapshot {
     }
 };
 
-// Two ranks on two threads: core/data_parallel.hpp's collectives over shared memory, in rank order (what
-// dist::data_parallel does over MPI; tests/dist and scripts/check_navigation_mpi.sh run that path).
-struct ThreadGroup {
-    std::barrier<> sync{2};
-    std::array<std::vector<unsigned char>, 2> slot;
-
-    void put(int r, const void* d, std::size_t n)
-    {
-        slot[std::size_t(r)].assign(static_cast<const unsigned char*>(d), static_cast<const unsigned char*>(d) + n);
-        sync.arrive_and_wait();
-    }
-    DataParallel rank(int r)
-    {
-        DataParallel dp;
-        dp.rank = r, dp.size = 2;
-        dp.sum = [this, r](float* d, std::size_t n) {
-            put(r, d, n * sizeof(float));
-            for (std::size_t i = 0; i < n; ++i) {
-                float a, b;
-                std::memcpy(&a, slot[0].data() + i * sizeof(float), sizeof a);
-                std::memcpy(&b, slot[1].data() + i * sizeof(float), sizeof b);
-                d[i] = a + b;
-            }
-            sync.arrive_and_wait();
-        };
-        dp.broadcast = [this, r](void* d, std::size_t n) {
-            put(r, d, n);
-            std::memcpy(d, slot[0].data(), n);
-            sync.arrive_and_wait();
-        };
-        dp.all_gather = [this, r](const void* in, void* out, std::size_t n) {
-            put(r, in, n);
-            std::memcpy(out, slot[0].data(), n);
-            std::memcpy(static_cast<unsigned char*>(out) + n, slot[1].data(), n);
-            sync.arrive_and_wait();
-        };
-        return dp;
-    }
-};
-
 // 2 rollouts + updates of one agent with 4 environments, and of 2 data-parallel ranks with 2 each.
 template <class Agent>
 void check_two_ranks_are_one_agent(const rl::NavPpoConfig& base)
@@ -136,7 +97,7 @@ void check_two_ranks_are_one_agent(const rl::NavPpoConfig& base)
     four.n_envs = 4, two.n_envs = 2;
     Agent whole(four, short_episodes(), 13, 96);
     Agent r0(two, short_episodes(), 13, 96), r1(two, short_episodes(), 13, 96);
-    ThreadGroup group;
+    test::ThreadGroup group;
     std::thread other([&] {
         r1.distribute(group.rank(1));
         for (int k = 0; k < 2; ++k) r1.rollout([](std::uint64_t) {}), r1.update();
@@ -185,7 +146,7 @@ TEST_CASE("NavPpo: data-parallel auxiliary training keeps every rank's extractor
     rl::NavPpoConfig c = small_config();
     c.aux.batch = 4, c.aux.every = 4;
     Agent r0(c, short_episodes(), 21, 48), r1(c, short_episodes(), 21, 48);
-    ThreadGroup rollout, aux;  // the asynchronous trainer's thread has a group of its own
+    test::ThreadGroup rollout, aux;  // the asynchronous trainer's thread has a group of its own
     std::thread other([&] {
         r1.distribute(rollout.rank(1), aux.rank(1));
         for (int k = 0; k < 2; ++k) r1.rollout([](std::uint64_t) {}), r1.update();

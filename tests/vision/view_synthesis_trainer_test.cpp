@@ -2,11 +2,14 @@
 
 #include "tiny_vs_net.hpp"
 
+#include "../core/thread_group.hpp"
+
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <set>
+#include <thread>
 
 using namespace parallax;
 
@@ -206,4 +209,53 @@ TEST_CASE("view synthesis evaluation: direction k % 2, means of per-image PSNR a
     const auto mt = vision::evaluate_view_synthesis(net, test, eo, &pool, Rng(1));
     CHECK(mt.images == 3);
     CHECK(mt.psnr != doctest::Approx(m.psnr));
+}
+
+TEST_CASE("view synthesis trainer: 2 data-parallel ranks take the one-process steps, to the order of the additions")
+{
+    // Ranks on two threads (tests/core/thread_group.hpp; tests/dist runs the same over MPI). A net whose
+    // samples meet only in the loss: each rank's share of the batch, augmented per global pair, weighted
+    // gradients summed in rank order; only the order of the per-pair gradient additions differs.
+    using Plain = test::TinyVsNet<side, side, float, false>;
+    const MemoryPairs data(12);
+    auto options = small_options();
+    options.batch = 6;
+    auto train = [&](Plain& net, const DataParallel* dp, std::vector<double>& losses) {
+        Rng init(3);
+        net.init(init);
+        vision::ViewSynthesisTrainer trainer(net, options, data.size(), 11);
+        if (dp) trainer.distribute(*dp);
+        while (trainer.step() < 5) losses.push_back(trainer.train_step(data).loss);
+    };
+    Plain one, r0, r1;
+    std::vector<double> l_one, l0, l1;
+    train(one, nullptr, l_one);
+    test::ThreadGroup group;
+    std::thread other([&] {
+        const DataParallel dp = group.rank(1);
+        train(r1, &dp, l1);
+    });
+    const DataParallel dp = group.rank(0);
+    train(r0, &dp, l0);
+    other.join();
+    auto values = [](Plain& n) {
+        std::vector<float> v;
+        n.visit_parameters([&](std::string_view, auto& p) { v.insert(v.end(), p.value.begin(), p.value.end()); });
+        return v;
+    };
+    const auto a = values(one), b = values(r0), c = values(r1);
+    CHECK(b == c);  // every rank the same bits
+    CHECK(l0 == l1);
+    double worst = 0, worst_loss = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, double(std::abs(a[i] - b[i])));
+    for (std::size_t i = 0; i < l_one.size(); ++i) worst_loss = std::max(worst_loss, std::abs(l_one[i] - l0[i]) / l_one[i]);
+    CHECK(worst <= 1e-6);
+    CHECK(worst_loss <= 1e-6);
+    Plain untouched;
+    Rng init(3);
+    untouched.init(init);
+    const auto u = values(untouched);
+    double moved = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) moved = std::max(moved, double(std::abs(a[i] - u[i])));
+    CHECK(moved >= 1e-3);  // the comparison is of trained nets
 }
