@@ -175,11 +175,12 @@ void nav_row(const char* name, const dist::Communicator& world)
 int main(int argc, char** argv)
 {
     bench::help(argc, argv,
-                "data_parallel_bench [STEPS]: data-parallel view-synthesis training steps (global batch 8, 64x64, CNN and Swin\n"
+                "data_parallel_bench: data-parallel view-synthesis training steps (global batch 8, 64x64, CNN and Swin\n"
                 "encoder-decoder CPU presets) on the mpirun ranks (1 thread each) against one process with 1 and with R threads,\n"
                 "the gradient all-reduce's share, bytes per rank per step, and a weak-scaling estimate for 8-512 ranks; then\n"
                 "data-parallel navigation (32x32, 4 environments in all) in environment steps/s against one process.\n"
-                "  mpirun -np 2 data_parallel_bench\n");
+                "usage: mpirun -np R data_parallel_bench [steps per timed run, default 12]\n"
+                "       mpirun -np 2 data_parallel_bench\n");
     dist::Environment env(argc, argv);
     const dist::Communicator world;
     return dist::run_ranks(world, [&] {
