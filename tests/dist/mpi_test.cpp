@@ -147,17 +147,7 @@ using parallax::Rng;
 constexpr std::size_t side = 8;
 using Pairs = parallax::test::MemoryPairs<side>;
 
-vs::ViewSynthesisTrainOptions dp_options()
-{
-    vs::ViewSynthesisTrainOptions o;
-    o.batch = 6;  // shares of 3 + 3 on 2 ranks, 2 + 2 + 2 on 3
-    o.epochs = 3;
-    o.warmup_epochs = 1;
-    o.adamw.lr = 1e-2;
-    o.warmup_lr = 1e-3;
-    o.min_lr = 1e-4;
-    return o;
-}
+vs::ViewSynthesisTrainOptions dp_options() { return parallax::test::small_vs_options(6); }  // shares of 3 + 3 on 2 ranks, 2 + 2 + 2 on 3
 
 template <class Net>
 std::vector<float> state_of(Net& net)

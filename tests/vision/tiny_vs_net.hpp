@@ -4,7 +4,8 @@
 // conv3x3(3->4) -> BatchNorm2d (running buffers, so checkpoints carry buffers) -> conv1x1(4->3)
 // + direction * token (a learned (3) vector, the direction token in miniature) -> sigmoid. With
 // WithNorm = false the BatchNorm is skipped (its parameters stay, untouched): a net whose samples do not
-// meet in the forward pass, for data-parallel tests. MemoryPairs: in-memory pairs with a loader's API.
+// meet in the forward pass, for data-parallel tests. MemoryPairs: in-memory pairs with a loader's API;
+// small_vs_options: the trainer tests' schedule.
 //   parallax::test::TinyVsNet<16, 16> net;  net.init(rng);
 //   const parallax::test::MemoryPairs<16> data(10);
 #pragma once
@@ -13,6 +14,7 @@
 #include "parallax/layers/batch_norm2d.hpp"
 #include "parallax/layers/conv2d.hpp"
 #include "parallax/layers/sigmoid.hpp"
+#include "parallax/vision/view_synthesis_trainer.hpp"
 
 #include <algorithm>
 #include <span>
@@ -94,6 +96,19 @@ struct TinyVsNet {
         bn.visit_buffers([&f](std::string_view n, auto& t) { f(std::string_view("bn." + std::string(n)), t); });
     }
 };
+
+// A short schedule with a large learning rate, so a few steps of a trainer test move the weights.
+inline vision::ViewSynthesisTrainOptions small_vs_options(std::size_t batch)
+{
+    vision::ViewSynthesisTrainOptions o;
+    o.batch = batch;
+    o.epochs = 3;
+    o.warmup_epochs = 1;
+    o.adamw.lr = 1e-2;
+    o.warmup_lr = 1e-3;
+    o.min_lr = 1e-4;
+    return o;
+}
 
 // In-memory pairs: the right image is the left one shifted one pixel, plus a tint, so there is something to learn.
 template <std::size_t Side>

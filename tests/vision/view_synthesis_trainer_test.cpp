@@ -21,17 +21,7 @@ using Img = Shape<side, side, 3>;
 
 using MemoryPairs = test::MemoryPairs<side>;
 
-vision::ViewSynthesisTrainOptions small_options()
-{
-    vision::ViewSynthesisTrainOptions o;
-    o.batch = 4;
-    o.epochs = 3;
-    o.warmup_epochs = 1;
-    o.adamw.lr = 1e-2;
-    o.warmup_lr = 1e-3;
-    o.min_lr = 1e-4;
-    return o;
-}
+vision::ViewSynthesisTrainOptions small_options() { return test::small_vs_options(4); }
 
 std::vector<float> parameters_of(Net& net)
 {

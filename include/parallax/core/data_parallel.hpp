@@ -56,7 +56,7 @@ struct DataParallel {
     {
         PARALLAX_ASSERT(size >= 1 && rank >= 0 && rank < size, "parallax::DataParallel: rank must lie in [0, size)");
         PARALLAX_ASSERT(size == 1 || (sum && broadcast && all_gather),
-                    "parallax::DataParallel: a group of several processes needs sum, broadcast and all_gather");
+                        "parallax::DataParallel: a group of several processes needs sum, broadcast and all_gather");
     }
 };
 
