@@ -6,6 +6,9 @@
 // reports its own peak RSS (getrusage) next to its RSS before the net was built. PyTorch runs twice: in
 // its fastest configuration here (OpenBLAS CPU detection free, malloc without trimming, passive OpenMP
 // waits; set for that command alone) and stock (the environment as is). Same thread count on both sides.
+// Speed is also given as % of the FP32 FMA peak (bench::peak_gflops for the thread count), from the
+// FLOPs PyTorch's profiler counts in one forward at batch 8 (convolutions and matrix products); a
+// training step counts 3x that (the input and the weight gradients each cost about one forward).
 //   train_step_bench                     # 1 and 2 threads, every net
 //   train_step_bench 1 64x64             # threads, and a filter on the row names
 #include "bench.hpp"
@@ -86,6 +89,7 @@ int measure_net(const std::string& net, const std::string& preset, std::size_t t
 
 struct Times {
     double train = NAN, infer1 = NAN, infer8 = NAN, peak_mb = NAN, base_mb = NAN;
+    double fwd8_gflop = NAN;  // PyTorch's side only: its profiler's count
 };
 
 Times run_child(const std::string& cmd)
@@ -93,10 +97,12 @@ Times run_child(const std::string& cmd)
     Times t;
     if (FILE* p = popen((cmd + " 2>/dev/null").c_str(), "r")) {
         long peak = 0, base = 0;
-        if (std::fscanf(p, "%lf %lf %lf %ld %ld", &t.train, &t.infer1, &t.infer8, &peak, &base) == 5)
+        if (std::fscanf(p, "%lf %lf %lf %ld %ld", &t.train, &t.infer1, &t.infer8, &peak, &base) == 5) {
             t.peak_mb = double(peak) / 1024, t.base_mb = double(base) / 1024;
-        else
+            if (std::fscanf(p, "%lf", &t.fwd8_gflop) != 1) t.fwd8_gflop = NAN;
+        } else {
             t = Times{};
+        }
         pclose(p);
     }
     return t;
@@ -146,10 +152,16 @@ int main(int argc, char** argv)
                 const int window = int(big ? SwinUNetPaper<Shape<128, 384, 3>>::window : SwinUNetPaper<Shape<64, 64, 3>>::window);
                 configs.push_back({net, preset, res, window, big && paper ? 1 : big || paper ? 3 : 5, big && paper ? 2 : 5});
             }
-    std::printf("%-26s %3s | %9s %9s %9s %6s | %8s %8s %6s | %8s %8s %6s | %8s %8s %8s\n", "net", "thr", "px train", "pt train",
-                "pt stock", "pt/px", "px inf1", "pt inf1", "pt/px", "px inf8", "pt inf8", "pt/px", "px peak", "pt peak", "pt stock");
+    std::vector<double> peak(thread_counts.size());
+    for (std::size_t i = 0; i < thread_counts.size(); ++i) peak[i] = bench::peak_gflops(unsigned(thread_counts[i]));
+    for (std::size_t i = 0; i < thread_counts.size(); ++i)
+        std::printf("# FP32 FMA peak, %zu thread(s): %.0f GFLOP/s\n", thread_counts[i], peak[i]);
+    std::printf("%-26s %3s | %9s %9s %9s %6s | %6s %5s %5s | %8s %8s %6s | %8s %8s %6s %5s %5s | %8s %8s %8s\n", "net", "thr",
+                "px train", "pt train", "pt stock", "pt/px", "GFLOP", "px%pk", "pt%pk", "px inf1", "pt inf1", "pt/px", "px inf8", "pt inf8",
+                "pt/px", "px%pk", "pt%pk", "px peak", "pt peak", "pt stock");
     for (const auto& c : configs)
-        for (const std::size_t threads : thread_counts) {
+        for (std::size_t ti = 0; ti < thread_counts.size(); ++ti) {
+            const std::size_t threads = thread_counts[ti];
             const std::string name = std::string(c.net) + " " + c.preset + " " + c.res;
             if (!filter.empty() && name.find(filter) == std::string::npos) continue;
             std::ostringstream args;
@@ -160,12 +172,17 @@ int main(int argc, char** argv)
             const std::string torch = "/usr/bin/python3 " + script + " " + args.str() + hw + runs + " " + std::to_string(c.window);
             const Times pt = run_child(fast + torch);
             const Times stock = run_child(torch);
-            std::printf("%-26s %3zu | %9.1f %9.1f %9.1f %6.2f | %8.2f %8.2f %6.2f | %8.2f %8.2f %6.2f | %6.0fMB %6.0fMB %6.0fMB\n",
-                        name.c_str(), threads, px.train, pt.train, stock.train, pt.train / px.train, px.infer1, pt.infer1,
-                        pt.infer1 / px.infer1, px.infer8, pt.infer8, pt.infer8 / px.infer8, px.peak_mb, pt.peak_mb, stock.peak_mb);
+            const double train_gflop = 3 * pt.fwd8_gflop;  // ms below: GFLOP / ms * 1e3 = GFLOP/s
+            auto pct = [&](double gflop, double ms) { return 100 * gflop / (ms * 1e-3) / peak[ti]; };
+            std::printf("%-26s %3zu | %9.1f %9.1f %9.1f %6.2f | %6.1f %5.1f %5.1f | %8.2f %8.2f %6.2f | %8.2f %8.2f %6.2f %5.1f %5.1f | %6.0fMB "
+                        "%6.0fMB %6.0fMB\n",
+                        name.c_str(), threads, px.train, pt.train, stock.train, pt.train / px.train, train_gflop, pct(train_gflop, px.train),
+                        pct(train_gflop, pt.train), px.infer1, pt.infer1, pt.infer1 / px.infer1, px.infer8, pt.infer8, pt.infer8 / px.infer8,
+                        pct(pt.fwd8_gflop, px.infer8), pct(pt.fwd8_gflop, pt.infer8), px.peak_mb, pt.peak_mb, stock.peak_mb);
             std::fflush(stdout);
         }
     std::printf("# pt = PyTorch fastest configuration; pt stock = environment as is (training ms); pt/px > 1: parallax is faster\n");
+    std::printf("# GFLOP = one training step (3x the forward at batch 8 that PyTorch's profiler counts); %%pk = %% of the FP32 FMA peak above\n");
     std::printf("# peak = the process's max RSS; before the net was built: parallax ~%.0f MB, PyTorch ~%.0f MB (the interpreter and libtorch)\n",
                 run_child(self + " --one cnn_ed cpu 64x64 1 1 1").base_mb, run_child(fast + "/usr/bin/python3 " + script + " cnn_ed cpu 64 64 1 1 1").base_mb);
     std::printf("# load average at the end: %s\n", load_average().c_str());

@@ -5,10 +5,12 @@
 
 NET is swin_unet | swin_ed | cnn_unet | cnn_ed, PRESET cpu | paper (Swin embed 32 / 96, CNN base 16 / 56).
 The nets are the PyTorch references of scripts/make_golden_nets.py (written from SPEC §1). Prints one line
-"train_ms infer1_ms infer8_ms peak_rss_kb base_rss_kb": the median milliseconds of a training step at
+"train_ms infer1_ms infer8_ms peak_rss_kb base_rss_kb fwd8_gflop": the median milliseconds of a training step at
 batch 8 (train mode, forward, Smooth L1, backward, AdamW with the decay / no-decay groups of SPEC §2,
 zero_grad), of an inference forward (eval mode, no_grad) at batch 1 and 8, this process's peak RSS
-(getrusage) and its RSS before the net was built. Run it in a fresh process per net (the C++ bench
+(getrusage), its RSS before the net was built, and the GFLOP of one forward pass at batch 8 as PyTorch's
+profiler counts them (convolutions and matrix products; elementwise work left out), measured after the
+timings so the profiler cannot slow them. Run it in a fresh process per net (the C++ bench
 does), with /usr/bin/python3 (Debian's python3-torch 1.13)."""
 import os
 import resource
@@ -18,6 +20,7 @@ import time
 
 import torch
 import torch.nn.functional as F
+import torch.profiler
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
 from make_golden_nets import SwinED, SwinUNet, UNet, UNetNoSkip  # noqa: E402
@@ -45,6 +48,14 @@ def median_ms(runs, f):
         f()
         t.append(time.perf_counter() - a)
     return 1e3 * statistics.median(t)
+
+
+def forward_gflop(model, x):
+    """GFLOP of one inference forward, from torch.profiler's formulas (conv2d, mm, addmm, bmm: 2 per multiply-add)."""
+    with torch.no_grad(), torch.profiler.profile(with_flops=True) as prof:
+        model(x, 0)
+    products = ("aten::conv2d", "aten::mm", "aten::addmm", "aten::bmm", "aten::baddbmm")
+    return sum(e.flops for e in prof.key_averages() if e.key in products) * 1e-9
 
 
 def main():
@@ -76,7 +87,8 @@ def main():
     with torch.no_grad():
         infer1 = median_ms(infer_runs, lambda: model(x1, 0))
         infer8 = median_ms(infer_runs, lambda: model(x8, 0))
-    print(f"{train_ms:.3f} {infer1:.3f} {infer8:.3f} {rss_kb()} {base}", flush=True)
+    peak = rss_kb()
+    print(f"{train_ms:.3f} {infer1:.3f} {infer8:.3f} {peak} {base} {forward_gflop(model, x8)}", flush=True)
 
 
 if __name__ == "__main__":
