@@ -117,8 +117,10 @@ int main(int argc, char** argv)
         {"conv3 dcol 2048x224->1008", N, N, 2048, 1008, 224},
         {"conv4 dcol 512x448->2016", N, N, 512, 2016, 448},
     };
-    std::printf("%-28s %2s %3s %9s %9s %9s %7s %7s %9s %9s\n", "case", "op", "thr", "parallax", "eigen", "openblas", "px/eig", "px/blas",
-                "wall:px", "wall:blas");
+    const double peak[3] = {NAN, bench::peak_gflops(1), bench::peak_gflops(2)};  // on the CPU clock, as the main columns
+    std::printf("# FP32 FMA peak: %.0f GFLOP/s (1 thread), %.0f (2 threads); %%pk = parallax's column as %% of it\n", peak[1], peak[2]);
+    std::printf("%-28s %2s %3s %9s %5s %9s %9s %7s %7s %9s %9s\n", "case", "op", "thr", "parallax", "%pk", "eigen", "openblas", "px/eig",
+                "px/blas", "wall:px", "wall:blas");
     parallax::Rng rng(1);
     for (const auto& c : cases) {
         if (!std::strstr(c.name, filter)) continue;
@@ -171,8 +173,8 @@ int main(int argc, char** argv)
             openblas_set_num_threads(1);  // its idle workers spin for a while and would take the next rows' cores
 #endif
             auto g = [&](double t) { return flop / t * 1e-9; };
-            std::printf("%-28s %2s %3zu %9.1f %9.1f %9.1f %7.2f %7.2f %9.1f %9.1f\n", c.name, op, threads, g(t_px), g(t_eigen), g(t_blas),
-                        t_eigen / t_px, t_blas / t_px, g(w_px), g(w_blas));
+            std::printf("%-28s %2s %3zu %9.1f %5.1f %9.1f %9.1f %7.2f %7.2f %9.1f %9.1f\n", c.name, op, threads, g(t_px), 100 * g(t_px) / peak[threads],
+                        g(t_eigen), g(t_blas), t_eigen / t_px, t_blas / t_px, g(w_px), g(w_blas));
             std::fflush(stdout);
         }
     }

@@ -221,8 +221,10 @@ int main(int argc, char** argv)
     }
     if (torch_times.empty()) std::printf("# PyTorch: not available (/usr/bin/python3 with python3-torch)\n");
 
-    std::printf("%-20s %3s %5s %8s | %8s %8s %6s | %8s %8s %6s | %s\n", "shape (HxWxC->Out)", "thr", "clock", "naive", "px fwd",
-                "pt fwd", "px/pt", "px f+b", "pt f+b", "px/pt", "pt layout");
+    const double peak[3] = {NAN, bench::peak_gflops(1), bench::peak_gflops(2)};
+    std::printf("# FP32 FMA peak: %.0f GFLOP/s (1 thread), %.0f (2 threads); %%pk = parallax's column before it as %% of it\n", peak[1], peak[2]);
+    std::printf("%-20s %3s %5s %8s | %8s %5s %8s %6s | %8s %5s %8s %6s | %s\n", "shape (HxWxC->Out)", "thr", "clock", "naive", "px fwd", "%pk",
+                "pt fwd", "px/pt", "px f+b", "%pk", "pt f+b", "px/pt", "pt layout");
     for (const auto& r : rows) {
         auto it = torch_times.find({r.name.substr(0, r.name.find(' ')), r.threads});
         const bool found = it != torch_times.end();
@@ -230,10 +232,11 @@ int main(int argc, char** argv)
         const double pt_fb = !found ? NAN : r.cpu_clock ? it->second.fb_cpu : it->second.fb;
         const std::string lay = it == torch_times.end() ? "-" : torch_layout[it->first];
         const double g = 1e-9;
-        std::printf("%-20s %3zu %5s %8.2f | %8.1f %8.1f %6.2f | %8.1f %8.1f %6.2f | %s\n", r.name.c_str(), r.threads,
-                    r.cpu_clock ? "cpu" : "wall", r.flop / r.naive * g,
-                    r.flop / r.fwd * g, r.flop / pt_f * g, pt_f / r.fwd, 3 * r.flop / r.fwdbwd * g, 3 * r.flop / pt_fb * g,
-                    pt_fb / r.fwdbwd, lay.c_str());
+        const double pk = peak[std::min<std::size_t>(r.threads, 2)] / 100;
+        std::printf("%-20s %3zu %5s %8.2f | %8.1f %5.1f %8.1f %6.2f | %8.1f %5.1f %8.1f %6.2f | %s\n", r.name.c_str(), r.threads,
+                    r.cpu_clock ? "cpu" : "wall", r.flop / r.naive * g, r.flop / r.fwd * g, r.flop / r.fwd * g / pk, r.flop / pt_f * g,
+                    pt_f / r.fwd, 3 * r.flop / r.fwdbwd * g, 3 * r.flop / r.fwdbwd * g / pk, 3 * r.flop / pt_fb * g, pt_fb / r.fwdbwd,
+                    lay.c_str());
     }
     std::printf("# GFLOP/s; forward+backward counted as 3x the forward FLOPs; px/pt > 1 means parallax is faster;\n"
                 "# naive: one image, CPU clock, scaled to the batch; clock cpu = process CPU time (1 thread only)\n");
