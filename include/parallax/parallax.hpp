@@ -64,6 +64,7 @@
 #include "parallax/optim/adamw.hpp"
 #include "parallax/optim/clip.hpp"
 #include "parallax/optim/concepts.hpp"
+#include "parallax/optim/grad_sync.hpp"
 #include "parallax/optim/losses.hpp"
 #include "parallax/optim/param_groups.hpp"
 #include "parallax/optim/param_list.hpp"

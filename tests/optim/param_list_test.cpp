@@ -69,39 +69,3 @@ TEST_CASE("ParamList: for_range covers every real element once, skipping padding
             }
     }
 }
-
-TEST_CASE("ParamList: all_reduce_grads sums scale * grad over the group through one flat buffer in list order")
-{
-    using Net = Sequential<Shape<5>, Linear<3>, Linear<70, false>>;
-    Net net;
-    ParamList params(net);
-    for (const auto& p : params)
-        for (std::size_t i = 0; i < p.size; ++i) p.grad[i] = float(p.offset + i) * 0.5f;  // distinct values per parameter
-    // A stand-in for a 2-rank group: the other rank's flat buffer is 1, 2, 3, ... (list order, no padding).
-    std::vector<std::vector<float>> seen;
-    DataParallel dp{.rank = 0, .size = 2,
-                    .sum = [&](float* d, std::size_t n) {
-                        seen.emplace_back(d, d + n);
-                        for (std::size_t i = 0; i < n; ++i) d[i] += float(i + 1);
-                    },
-                    .broadcast = [](void*, std::size_t) {},
-                    .all_gather = [](const void*, void*, std::size_t) {}};
-    std::vector<float> flat;
-    params.all_reduce_grads(dp, 0.25f, flat);
-    REQUIRE(seen.size() == 1);  // one collective for all three parameters
-    REQUIRE(seen[0].size() == params.numel());
-    std::size_t at = 0;
-    bool packed = true, summed = true;
-    for (const auto& p : params)
-        for (std::size_t i = 0; i < p.size; ++i, ++at) {
-            packed = packed && seen[0][at] == float(p.offset + i) * 0.5f * 0.25f;
-            summed = summed && p.grad[i] == float(p.offset + i) * 0.5f * 0.25f + float(at + 1);
-        }
-    CHECK(packed);
-    CHECK(summed);
-
-    DataParallel alone;  // one process: the gradients stay as they are, nothing is called
-    net.get<0>().bias.grad.fill(3.f);
-    params.all_reduce_grads(alone, 0.25f, flat);
-    CHECK(net.get<0>().bias.grad[1] == 3.f);
-}

@@ -10,7 +10,6 @@
 
 #include "parallax/autodiff/param.hpp"
 #include "parallax/config.hpp"
-#include "parallax/core/data_parallel.hpp"
 #include "parallax/core/thread_pool.hpp"
 
 #include <algorithm>
@@ -92,25 +91,6 @@ public:
     void zero_grad() const noexcept
     {
         for (const auto& p : params_) std::fill_n(p.grad, p.size, T(0));
-    }
-
-    // Data parallel: every gradient replaced by the sum over dp's group of each rank's scale * gradient,
-    // through one flat buffer in this list's order (`flat`: scratch, sized here), so one collective per
-    // step whatever the number of parameters. A group of one process leaves the gradients untouched.
-    void all_reduce_grads(const DataParallel& dp, T scale, std::vector<T>& flat) const
-    {
-        static_assert(std::is_same_v<T, float>, "parallax::optim::ParamList::all_reduce_grads: DataParallel sums float buffers");
-        if (!dp.distributed()) return;
-        flat.resize(numel_);
-        std::size_t at = 0;
-        for (const auto& p : params_)
-            for (std::size_t i = 0; i < p.size; ++i) flat[at++] = p.grad[i] * scale;
-        dp.sum(flat.data(), flat.size());
-        at = 0;
-        for (const auto& p : params_) {
-            std::copy_n(flat.data() + at, p.size, p.grad);
-            at += p.size;
-        }
     }
 
     // f(i, first, last): the real elements [first, last) of parameter i that fall into the padded flat

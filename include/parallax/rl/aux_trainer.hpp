@@ -21,6 +21,7 @@
 #include "parallax/core/tensor.hpp"
 #include "parallax/core/thread_pool.hpp"
 #include "parallax/optim/adamw.hpp"
+#include "parallax/optim/grad_sync.hpp"
 #include "parallax/optim/losses.hpp"
 #include "parallax/optim/schedule.hpp"
 #include "parallax/vision/augment.hpp"
@@ -86,16 +87,10 @@ public:
     // least one frame of a batch.
     void distribute(DataParallel dp)
     {
-        dp.validate();
         PARALLAX_ASSERT(std::size_t(dp.size) <= cfg_.batch, "parallax::rl::AuxTrainer::distribute: more ranks than frames in a batch");
-        dp_ = std::move(dp);
-        buffers_.clear();
-        if (!dp_.distributed()) return;
-        fx_.visit_parameters([&](std::string_view, auto& p) { dp_.broadcast(p.value.data(), p.value.size() * sizeof(float)); });
-        fx_.visit_buffers([&](std::string_view, auto& t) {
-            dp_.broadcast(t.data(), t.size() * sizeof(*t.data()));
-            buffers_.push_back({t.data(), t.size() * sizeof(*t.data())});
-        });
+        sync_.join(std::move(dp));
+        fx_.visit_parameters([&](std::string_view, auto& p) { sync_.share(p.value.data(), p.value.size() * sizeof(float)); });
+        fx_.visit_buffers([&](std::string_view, auto& t) { sync_.share_buffer(t.data(), t.size() * sizeof(*t.data())); });
     }
 
     // One stereo frame: RGB8 (H, W, 3) left and right, depth (H, W) of the left view in metres.
@@ -120,7 +115,7 @@ public:
         Rng r = rng_.split(c_[2]);
         // Augment copies (this rank's share of the ring: all of it in one process), so the ring keeps
         // the raw frames (a later batch may reuse them).
-        const auto [first, last] = dp_.share(cfg_.batch);
+        const auto [first, last] = sync_.group().share(cfg_.batch);
         const std::size_t m = last - first;
         in_left_.resize(m);
         in_right_.resize(m);
@@ -138,15 +133,9 @@ public:
         Context train{Mode::train, pool_, r.split(2)};
         train.first_sample = first;
         last_loss_ = fx_.loss_and_backward(in_left_, in_right_, depth_.data() + first * pixels, direction, train);
-        if (dp_.distributed()) {  // the loss and the gradients are means over this share: weight them by its size
-            const float w = float(m) / float(cfg_.batch);
-            opt_.params().all_reduce_grads(dp_, w, flat_);
-            float loss = float(last_loss_) * w;
-            dp_.sum(&loss, 1);
-            last_loss_ = loss;
-        }
+        last_loss_ = sync_.reduce(opt_.params(), m, cfg_.batch, last_loss_);
         opt_.step();
-        for (const auto& [data, bytes] : buffers_) dp_.broadcast(data, bytes);
+        sync_.after_step();
         ++c_[2];
         loss_[0] += last_loss_;
         loss_[1] += 1;
@@ -192,9 +181,7 @@ private:
     std::array<std::uint64_t, 3> c_{};     // frames added, frames since the last update, updates
     std::array<double, 2> loss_{};         // sum and count of losses since take_mean_loss()
     double last_loss_ = NAN;
-    DataParallel dp_;                                  // one process unless distribute() was called
-    std::vector<std::pair<void*, std::size_t>> buffers_;  // distributed: the extractor's buffers, broadcast after each update
-    std::vector<float> flat_;                          // distributed: the gradients, flat
+    optim::GradSync sync_;  // one process unless distribute() was called
 };
 
 }  // namespace parallax::rl

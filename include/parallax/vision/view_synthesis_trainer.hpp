@@ -29,6 +29,7 @@
 #include "parallax/core/thread_pool.hpp"
 #include "parallax/io/checkpoint.hpp"
 #include "parallax/optim/adamw.hpp"
+#include "parallax/optim/grad_sync.hpp"
 #include "parallax/optim/losses.hpp"
 #include "parallax/optim/param_groups.hpp"
 #include "parallax/optim/schedule.hpp"
@@ -115,22 +116,19 @@ public:
     const optim::WarmupCosineLr& schedule() const noexcept { return schedule_; }
     optim::AdamW<T>& optimizer() noexcept { return opt_; }
     Net& net() noexcept { return net_; }
-    const DataParallel& group() const noexcept { return dp_; }
+    const DataParallel& group() const noexcept { return sync_.group(); }
 
     // Trains as one rank of `dp` from here on, starting from rank 0's parameters and buffers (broadcast
     // now, so every rank starts from the same bits). Each rank needs at least one pair of the batch.
     void distribute(DataParallel dp)
     {
-        dp.validate();
         PARALLAX_ASSERT(std::size_t(dp.size) <= o_.batch, "parallax::vision::ViewSynthesisTrainer::distribute: more ranks than pairs in a batch");
         PARALLAX_ASSERT((!dp.distributed() || std::is_same_v<T, float>), "parallax::vision::ViewSynthesisTrainer::distribute: float nets only");
-        dp_ = std::move(dp);
-        buffers_.clear();
-        if (!dp_.distributed()) return;
+        sync_.join(std::move(dp));
         const auto refs = io::state_refs(net_);
-        for (std::size_t i = 0; i < refs.size(); ++i) {
-            dp_.broadcast(refs[i].data, refs[i].bytes);
-            if (i >= opt_.params().size()) buffers_.push_back(refs[i]);  // parameters first, then buffers
+        for (std::size_t i = 0; i < refs.size(); ++i) {  // parameters first, then buffers
+            if (i < opt_.params().size()) sync_.share(refs[i].data, refs[i].bytes);
+            else sync_.share_buffer(refs[i].data, refs[i].bytes);
         }
     }
 
@@ -156,7 +154,7 @@ public:
     StepResult train_step(const Loader& data)
     {
         const auto ks = batch_indices(step_);
-        const auto [first, last] = dp_.share(ks.size());
+        const auto [first, last] = group().share(ks.size());
         data.load_batch(std::span<const std::size_t>(ks.data() + first, last - first), left_, right_, pool_);
         return train_step(left_, right_);
     }
@@ -166,8 +164,8 @@ public:
     {
         PARALLAX_ASSERT(left.batch() == right.batch() && left.batch() > 0,
                         "parallax::vision::ViewSynthesisTrainer: left and right must hold the same non-empty batch");
-        const auto [first, last] = dp_.share(o_.batch);
-        PARALLAX_ASSERT(!dp_.distributed() || left.batch() == last - first,
+        const auto [first, last] = group().share(o_.batch);
+        PARALLAX_ASSERT(!group().distributed() || left.batch() == last - first,
                         "parallax::vision::ViewSynthesisTrainer: a distributed step takes this rank's share of the batch");
         const Rng r = rng_.split(1).split(step_);
         const Rng r_aug = r.split(0);
@@ -188,17 +186,10 @@ public:
         net_.forward(input, dir, pred_, cache_, ctx);
         s.loss = o_.loss(pred_, target, &dpred_);
         net_.backward(input, dir, pred_, dpred_, cache_, ctx);
-        if constexpr (std::is_same_v<T, float>)
-            if (dp_.distributed()) {  // the loss and the gradients are means over this share: weight them by its size
-                const float w = float(left.batch()) / float(o_.batch);
-                opt_.params().all_reduce_grads(dp_, w, flat_);
-                float loss = float(s.loss) * w;
-                dp_.sum(&loss, 1);
-                s.loss = loss;
-            }
+        if constexpr (std::is_same_v<T, float>) s.loss = sync_.reduce(opt_.params(), left.batch(), o_.batch, s.loss);
         opt_.step();
         opt_.zero_grad();
-        for (const auto& b : buffers_) dp_.broadcast(b.data, b.bytes);
+        sync_.after_step();
         ++step_;
         return s;
     }
@@ -207,7 +198,7 @@ public:
     // Distributed, rank 0 writes and the others return (every rank holds the same state).
     void save(const std::filesystem::path& path, io::Json metadata = io::Json::object())
     {
-        if (!dp_.root()) return;
+        if (!group().root()) return;
         io::CheckpointExtras x;
         metadata["step"] = step_;
         x.metadata = std::move(metadata);
@@ -249,9 +240,7 @@ private:
     mutable std::size_t perm_epoch_ = std::size_t(-1);
     Images left_, right_, pred_, dpred_;
     typename Net::Cache cache_;
-    DataParallel dp_;                    // one process unless distribute() was called
-    std::vector<io::TensorRef> buffers_;  // distributed: the net's buffers, broadcast from rank 0 after each step
-    std::vector<T> flat_;                 // distributed: the gradients, flat
+    optim::GradSync sync_;  // one process unless distribute() was called
 };
 
 struct ViewSynthesisEvalOptions {
