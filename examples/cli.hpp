@@ -5,11 +5,18 @@
 // (examples/progress.hpp). Everything else goes to io::apply_command_line: `--config FILE`,
 // `--key=value`; an unknown key exits 2 with its did-you-mean message, as does a stray argument, and
 // so does a value the config's validate() refuses (when it has one).
+// `cli::run` is the main of the programs that also run as MPI ranks (built with MPI, started by mpirun).
 //   auto cfg = io::config_from_string<Config>(embedded_config);
 //   const auto args = cli::parse(cfg, argc, argv, {"render_scene", "Renders ...", "render_scene --seed=3"});
+//   int main(int argc, char** argv) { return cli::run("train_x", argc, argv, [&](const cli::World* world) { ... }); }
 #pragma once
 
 #include "parallax/io/json_config.hpp"
+#if PARALLAX_EXAMPLES_MPI
+#include "parallax/dist/mpi.hpp"
+#endif
+
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -73,5 +80,44 @@ Args parse(Cfg& cfg, int argc, char** argv, const About& about, bool allow_posit
 // Started by mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE; MPICH and Slurm PMI_SIZE): the programs that
 // can run as MPI ranks initialise MPI only then, so the same binary also runs alone as before.
 inline bool launched_by_mpirun() { return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE"); }
+
+#if PARALLAX_EXAMPLES_MPI
+using World = parallax::dist::Communicator;  // mpirun's ranks
+#else
+struct World {};  // a build without MPI: never passed, only named
+#endif
+
+enum class MpiThreads { funneled, multiple };  // multiple: threads besides main call MPI too
+
+// The main of a program that can run as MPI ranks. Built with MPI and started by mpirun: MPI starts
+// (at `threads`) and program(&world) runs on every rank; a failing rank ends the job with its message
+// (dist::run_ranks), so no rank waits forever. Otherwise program(nullptr) runs as one process and an
+// exception ends it with "name: message" and exit status 1.
+template <class F>
+int run(std::string_view name, int argc, char** argv, F&& program, [[maybe_unused]] MpiThreads threads = MpiThreads::funneled)
+{
+#if PARALLAX_EXAMPLES_MPI
+    if (launched_by_mpirun()) {
+        parallax::dist::Environment env(argc, argv, threads == MpiThreads::multiple ? MPI_THREAD_MULTIPLE : MPI_THREAD_FUNNELED);
+        const World world;
+        return parallax::dist::run_ranks(world, [&] { return program(&world); });
+    }
+#endif
+    try {
+        return program(static_cast<const World*>(nullptr));
+    } catch (const std::exception& e) {  // on a terminal, past a progress bar's unfinished line
+        std::fprintf(stderr, "%s%.*s: %s\n", isatty(STDERR_FILENO) ? "\n" : "", int(name.size()), name.data(), e.what());
+        return 1;
+    }
+}
+
+// The data-parallel group of the ranks; one process (world null, or no MPI): the default group.
+inline parallax::DataParallel data_parallel([[maybe_unused]] const World* world)
+{
+#if PARALLAX_EXAMPLES_MPI
+    if (world) return parallax::dist::data_parallel(*world);
+#endif
+    return {};
+}
 
 }  // namespace cli

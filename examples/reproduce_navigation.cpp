@@ -450,7 +450,8 @@ void store_runs(const StudyConfig& c, const std::vector<std::string>& per_rank)
 }
 #endif
 
-int study(int argc, char** argv, [[maybe_unused]] bool mpi)
+// world: mpirun's ranks, or null for one process.
+int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
 {
     StudyConfig cfg;
     const auto args = cli::parse(cfg, argc, argv,
@@ -471,9 +472,7 @@ int study(int argc, char** argv, [[maybe_unused]] bool mpi)
     PARALLAX_ASSERT(!setups.empty(), "reproduce_navigation: --setups selected none of the study's setups");
     bool reporter = true;  // the process that writes the report: rank 0 under mpirun
 #if PARALLAX_EXAMPLES_MPI
-    std::optional<dist::Communicator> world;
-    if (mpi) {
-        world.emplace();
+    if (world) {
         PARALLAX_ASSERT(world->size() == 1 || shards == 1, "reproduce_navigation: under mpirun every rank is one shard; drop --shard");
         shard = unsigned(world->rank()), shards = unsigned(world->size());
         reporter = world->root();
@@ -513,16 +512,5 @@ int study(int argc, char** argv, [[maybe_unused]] bool mpi)
 
 int main(int argc, char** argv)
 {
-#if PARALLAX_EXAMPLES_MPI
-    if (cli::launched_by_mpirun()) {
-        dist::Environment env(argc, argv);
-        return dist::run_ranks(dist::Communicator(), [&] { return study(argc, argv, true); });
-    }
-#endif
-    try {
-        return study(argc, argv, false);
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "reproduce_navigation: %s\n", e.what());
-        return 1;
-    }
+    return cli::run("reproduce_navigation", argc, argv, [&](const cli::World* world) { return study(argc, argv, world); });
 }

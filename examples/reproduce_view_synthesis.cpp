@@ -569,14 +569,8 @@ std::string thesis_text(const StudyConfig& cfg, const Setup& s, double baseline,
     return b;
 }
 
-#if PARALLAX_EXAMPLES_MPI
-using World = dist::Communicator;
-#else
-struct World {};
-#endif
-
 // world: mpirun's ranks, or null for one process.
-int study(int argc, char** argv, [[maybe_unused]] const World* world)
+int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
 {
     const auto session_start = Clock::now();
     StudyConfig cfg;  // (cli.hpp: --help, --quiet; a '-' in a key reads as '_', so --time-budget works)
@@ -694,17 +688,5 @@ int study(int argc, char** argv, [[maybe_unused]] const World* world)
 
 int main(int argc, char** argv)
 {
-#if PARALLAX_EXAMPLES_MPI
-    if (cli::launched_by_mpirun()) {  // a failing rank ends the job with its message (dist::run_ranks)
-        dist::Environment env(argc, argv);
-        const dist::Communicator world;
-        return dist::run_ranks(world, [&] { return study(argc, argv, &world); });
-    }
-#endif
-    try {
-        return study(argc, argv, nullptr);
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "\nreproduce_view_synthesis: %s\n", e.what());
-        return 1;
-    }
+    return cli::run("reproduce_view_synthesis", argc, argv, [&](const cli::World* world) { return study(argc, argv, world); });
 }

@@ -138,17 +138,16 @@ int train(int argc, char** argv, const nav_run::Ranks& group)
 
 int main(int argc, char** argv)
 {
+    return cli::run(
+        "train_navigation", argc, argv,
+        [&](const cli::World* world) {
 #if PARALLAX_EXAMPLES_MPI
-    if (cli::launched_by_mpirun()) {  // a failing rank ends the job with its message (dist::run_ranks)
-        dist::Environment env(argc, argv, MPI_THREAD_MULTIPLE);  // the asynchronous auxiliary trainer's thread runs collectives too
-        const dist::Communicator world, aux = world.duplicate();
-        return dist::run_ranks(world, [&] { return train(argc, argv, {dist::data_parallel(world), dist::data_parallel(aux)}); });
-    }
+            if (world) {  // the asynchronous auxiliary trainer's thread runs its collectives on a communicator of its own
+                const dist::Communicator aux = world->duplicate();
+                return train(argc, argv, {cli::data_parallel(world), cli::data_parallel(&aux)});
+            }
 #endif
-    try {
-        return train(argc, argv, {});
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "train_navigation: %s\n", e.what());
-        return 1;
-    }
+            return train(argc, argv, {});
+        },
+        cli::MpiThreads::multiple);
 }

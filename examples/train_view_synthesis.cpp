@@ -26,9 +26,6 @@
 #include "parallax/nets/swin_unet.hpp"
 #include "parallax/vision/stereo_loader.hpp"
 #include "parallax/vision/view_synthesis_trainer.hpp"
-#if PARALLAX_EXAMPLES_MPI
-#include "parallax/dist/mpi.hpp"
-#endif
 
 #include <array>
 #include <chrono>
@@ -292,17 +289,5 @@ int train(int argc, char** argv, const DataParallel& group)
 
 int main(int argc, char** argv)
 {
-#if PARALLAX_EXAMPLES_MPI
-    if (cli::launched_by_mpirun()) {  // a failing rank ends the job with its message (dist::run_ranks)
-        dist::Environment env(argc, argv);
-        const dist::Communicator world;
-        return dist::run_ranks(world, [&] { return train(argc, argv, dist::data_parallel(world)); });
-    }
-#endif
-    try {
-        return train(argc, argv, DataParallel{});
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "\ntrain_view_synthesis: %s\n", e.what());
-        return 1;
-    }
+    return cli::run("train_view_synthesis", argc, argv, [&](const cli::World* world) { return train(argc, argv, cli::data_parallel(world)); });
 }
