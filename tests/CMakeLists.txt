@@ -6,7 +6,8 @@ add_library(parallax_test_main OBJECT main.cpp)
 target_link_libraries(parallax_test_main PUBLIC parallax::parallax)
 find_path(PARALLAX_DOCTEST_INCLUDE_DIR doctest/doctest.h REQUIRED)
 target_include_directories(parallax_test_main SYSTEM PUBLIC ${PARALLAX_DOCTEST_INCLUDE_DIR})
-target_compile_definitions(parallax_test_main PUBLIC DOCTEST_CONFIG_SUPER_FAST_ASSERTS
+# PARALLAX_WORKSPACE_POISON: workspace scratch starts as NaN, so a layer reading it before writing fails.
+target_compile_definitions(parallax_test_main PUBLIC DOCTEST_CONFIG_SUPER_FAST_ASSERTS PARALLAX_WORKSPACE_POISON
     PARALLAX_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_compile_options(parallax_test_main PUBLIC ${PARALLAX_TEST_WARNINGS} ${PARALLAX_TEST_OPT})
 

@@ -4,7 +4,7 @@ py = find_program('python3')
 cpp = meson.get_compiler('cpp')
 root = meson.project_source_root()
 
-test_args = ['-DDOCTEST_CONFIG_SUPER_FAST_ASSERTS',
+test_args = ['-DDOCTEST_CONFIG_SUPER_FAST_ASSERTS', '-DPARALLAX_WORKSPACE_POISON',  # scratch read before written fails
              '-DPARALLAX_TEST_DATA_DIR="@0@"'.format(meson.current_source_dir() / 'data')]
 assert(cpp.has_header('doctest/doctest.h'), 'parallax: doctest not found (apt-get install doctest-dev)')
 test_main = static_library('parallax_test_main', 'main.cpp', dependencies: parallax_dep, cpp_args: test_args)

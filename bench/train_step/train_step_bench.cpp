@@ -51,15 +51,18 @@ int measure(std::size_t threads, int train_runs, int infer_runs)
     net->init(rng);
     vision::ViewSynthesisTrainOptions o;  // the thesis optimiser, schedule and loss; augmentation off, as the torch side
     o.augment.flip = 0, o.augment.jitter = 0;
-    vision::ViewSynthesisTrainer trainer(*net, o, 8, 1, &pool);
+    auto trainer = std::make_unique<vision::ViewSynthesisTrainer<Net>>(*net, o, 8, 1, &pool);
     Images left(8), right(8), x1(1), y;
     fill_uniform(left, rng, 0.f, 1.f), fill_uniform(right, rng, 0.f, 1.f), fill_uniform(x1, rng, 0.f, 1.f);
     const Images l0 = left, r0 = right;
     double loss = 0;
     const double train = bench::median_seconds(train_runs, [&] {
         left = l0, right = r0;
-        loss = trainer.train_step(left, right).loss;
+        loss = trainer->train_step(left, right).loss;
     });
+    // Inference as PyTorch's side runs it, after training: the activations of the training step are
+    // gone (autograd frees them after backward; here the trainer's cache goes with the trainer).
+    trainer.reset();
     typename Net::Cache cache;
     Context ctx{Mode::eval, &pool};
     const double infer1 = bench::median_seconds(infer_runs, [&] { net->forward(x1, 0.f, y, cache, ctx); });

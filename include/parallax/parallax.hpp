@@ -20,6 +20,7 @@
 #include "parallax/core/shape.hpp"
 #include "parallax/core/tensor.hpp"
 #include "parallax/core/thread_pool.hpp"
+#include "parallax/core/workspace.hpp"
 #include "parallax/io/atomic_file.hpp"
 #include "parallax/io/checkpoint.hpp"
 #include "parallax/io/error.hpp"

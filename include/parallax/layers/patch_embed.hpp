@@ -6,6 +6,7 @@
 //   PatchEmbed<96, 2>::bind<Shape<64, 64, 3>> embed;   // -> Shape<32, 32, 96>
 #pragma once
 
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/conv2d.hpp"
 #include "parallax/layers/layer_norm.hpp"
@@ -27,7 +28,7 @@ struct PatchEmbedLayer {
     LayerNormLayer<out_shape, T> norm;
 
     struct Cache {
-        Tensor<out_shape, T> projected, dprojected;
+        Tensor<out_shape, T> projected;
         typename Conv2dLayer<InShape, Embed, Patch, Patch, 0, true, T>::Cache proj;
         typename LayerNormLayer<out_shape, T>::Cache norm;
     };
@@ -47,8 +48,10 @@ struct PatchEmbedLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& c, Context& ctx)
     {
-        norm.backward(c.projected, y, dy, c.dprojected, c.norm, ctx);
-        proj.backward(x, c.projected, c.dprojected, dx, c.proj, ctx);
+        Workspace::Frame frame;  // this call's gradient
+        auto dprojected = frame.take<out_shape, T>(x.batch());
+        norm.backward(c.projected, y, dy, dprojected, c.norm, ctx);
+        proj.backward(x, c.projected, dprojected, dx, c.proj, ctx);
     }
 
     template <class F>

@@ -8,6 +8,7 @@
 //   FinalExpand<2>::bind<Shape<32, 32, 96>> last;  // -> Shape<64, 64, 96>
 #pragma once
 
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/layer_norm.hpp"
 #include "parallax/layers/linear.hpp"
@@ -30,8 +31,8 @@ struct PatchExpandLayer {
     LayerNormLayer<out_shape, T> norm;                                   // (Out)
 
     struct Cache {
-        Tensor<expanded_shape, T> expanded, dexpanded;
-        Tensor<out_shape, T> arranged, darranged;
+        Tensor<expanded_shape, T> expanded;
+        Tensor<out_shape, T> arranged;
         typename LinearLayer<InShape, Scale * Scale * OutChannels, false, T>::Cache expand;
         typename LayerNormLayer<out_shape, T>::Cache norm;
     };
@@ -70,12 +71,14 @@ struct PatchExpandLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& c, Context& ctx)
     {
-        norm.backward(c.arranged, y, dy, c.darranged, c.norm, ctx);
-        c.dexpanded.resize(x.batch());
+        Workspace::Frame frame;  // this call's gradients
+        auto darranged = frame.take<out_shape, T>(x.batch());
+        auto dexpanded = frame.take<expanded_shape, T>(x.batch());
+        norm.backward(c.arranged, y, dy, darranged, c.norm, ctx);
         parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
-            for (std::size_t b = b0; b < b1; ++b) rearrange<false>(c.darranged.sample(b), c.dexpanded.sample(b));
+            for (std::size_t b = b0; b < b1; ++b) rearrange<false>(darranged.sample(b), dexpanded.sample(b));
         });
-        expand.backward(x, c.expanded, c.dexpanded, dx, c.expand, ctx);
+        expand.backward(x, c.expanded, dexpanded, dx, c.expand, ctx);
     }
 
     template <class F>

@@ -6,6 +6,7 @@
 //   PatchMerge<>::bind<Shape<32, 32, 96>> merge;   // -> Shape<16, 16, 192>
 #pragma once
 
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/layer_norm.hpp"
 #include "parallax/layers/linear.hpp"
@@ -29,7 +30,7 @@ struct PatchMergeLayer {
     LinearLayer<merged_shape, out_channels, false, T> reduction;  // (Out, 4C)
 
     struct Cache {
-        Tensor<merged_shape, T> merged, normed, dnormed, dmerged;
+        Tensor<merged_shape, T> merged, normed;
         typename LayerNormLayer<merged_shape, T>::Cache norm;
         typename LinearLayer<merged_shape, out_channels, false, T>::Cache reduction;
     };
@@ -71,11 +72,13 @@ struct PatchMergeLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& c, Context& ctx)
     {
-        reduction.backward(c.normed, y, dy, c.dnormed, c.reduction, ctx);
-        norm.backward(c.merged, c.normed, c.dnormed, c.dmerged, c.norm, ctx);
+        Workspace::Frame frame;  // this call's gradients
+        auto dnormed = frame.take<merged_shape, T>(x.batch()), dmerged = frame.take<merged_shape, T>(x.batch());
+        reduction.backward(c.normed, y, dy, dnormed, c.reduction, ctx);
+        norm.backward(c.merged, c.normed, dnormed, dmerged, c.norm, ctx);
         dx.resize(x.batch());
         parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
-            for (std::size_t b = b0; b < b1; ++b) scatter(c.dmerged.sample(b), dx.sample(b));
+            for (std::size_t b = b0; b < b1; ++b) scatter(dmerged.sample(b), dx.sample(b));
         });
     }
 

@@ -7,6 +7,7 @@
 #pragma once
 
 #include "parallax/layers/concat.hpp"
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/linear.hpp"
 
@@ -25,7 +26,7 @@ struct SkipConcatLayer {
     LinearLayer<cat_shape, channels, true, T> linear;  // (C, 2C)
 
     struct Cache {
-        Tensor<cat_shape, T> joined, djoined;
+        Tensor<cat_shape, T> joined;
         typename LinearLayer<cat_shape, channels, true, T>::Cache linear;
     };
 
@@ -44,8 +45,10 @@ struct SkipConcatLayer {
     void backward(const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy, Tensor<InShape, T>& ddecoder,
                   Tensor<InShape, T>& dskip, Cache& c, Context& ctx)
     {
-        linear.backward(c.joined, y, dy, c.djoined, c.linear, ctx);
-        cat.backward(c.djoined, ddecoder, dskip, ctx);
+        Workspace::Frame frame;  // this call's gradient
+        auto djoined = frame.take<cat_shape, T>(y.batch());
+        linear.backward(c.joined, y, dy, djoined, c.linear, ctx);
+        cat.backward(djoined, ddecoder, dskip, ctx);
     }
 
     template <class F>

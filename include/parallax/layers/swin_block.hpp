@@ -10,6 +10,7 @@
 #pragma once
 
 #include "parallax/core/kernels.hpp"
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/drop_path.hpp"
 #include "parallax/layers/gelu.hpp"
@@ -52,8 +53,6 @@ struct SwinBlockLayer {
         typename GELULayer<Hidden, T>::Cache act;
         Tensor<InShape, T> n1, a, a_drop, h, n2, f2, f2_drop;   // (H, W, C) each
         Tensor<Hidden, T> f1, g;                               // (H, W, 4C)
-        Tensor<InShape, T> d_c, d_c2, dh;                      // backward scratch
-        Tensor<Hidden, T> d_hidden, d_hidden2;
     };
 
     void init(Rng& rng)
@@ -88,18 +87,21 @@ struct SwinBlockLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& c, Context& ctx)
     {
+        Workspace::Frame frame;  // the gradients inside the block live for this call only
+        auto d_c = frame.take<InShape, T>(x.batch()), d_c2 = frame.take<InShape, T>(x.batch()), dh = frame.take<InShape, T>(x.batch());
+        auto d_hidden = frame.take<Hidden, T>(x.batch()), d_hidden2 = frame.take<Hidden, T>(x.batch());
         // MLP branch: dy flows to h directly and through the branch.
-        drop_path.backward(c.f2, c.f2_drop, dy, c.d_c, c.drop2, ctx);
-        mlp.fc2.backward(c.g, c.f2, c.d_c, c.d_hidden, c.fc2, ctx);
-        mlp.act.backward(c.f1, c.g, c.d_hidden, c.d_hidden2, c.act, ctx);
-        mlp.fc1.backward(c.n2, c.f1, c.d_hidden2, c.d_c2, c.fc1, ctx);
-        norm2.backward(c.h, c.n2, c.d_c2, c.dh, c.norm2, ctx);
-        kernels::add(c.dh.data(), dy.data(), c.dh.data(), x.size());
+        drop_path.backward(c.f2, c.f2_drop, dy, d_c, c.drop2, ctx);
+        mlp.fc2.backward(c.g, c.f2, d_c, d_hidden, c.fc2, ctx);
+        mlp.act.backward(c.f1, c.g, d_hidden, d_hidden2, c.act, ctx);
+        mlp.fc1.backward(c.n2, c.f1, d_hidden2, d_c2, c.fc1, ctx);
+        norm2.backward(c.h, c.n2, d_c2, dh, c.norm2, ctx);
+        kernels::add(dh.data(), dy.data(), dh.data(), x.size());
         // Attention branch.
-        drop_path.backward(c.a, c.a_drop, c.dh, c.d_c, c.drop1, ctx);
-        attn.backward(c.n1, c.a, c.d_c, c.d_c2, c.attn, ctx);
-        norm1.backward(x, c.n1, c.d_c2, dx, c.norm1, ctx);
-        kernels::add(dx.data(), c.dh.data(), dx.data(), x.size());
+        drop_path.backward(c.a, c.a_drop, dh, d_c, c.drop1, ctx);
+        attn.backward(c.n1, c.a, d_c, d_c2, c.attn, ctx);
+        norm1.backward(x, c.n1, d_c2, dx, c.norm1, ctx);
+        kernels::add(dx.data(), dh.data(), dx.data(), x.size());
         (void)y;
     }
 

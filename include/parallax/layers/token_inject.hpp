@@ -8,6 +8,7 @@
 //   token.forward(bottleneck, 1.f, y, cache, ctx);   // predict the left view from the right
 #pragma once
 
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/layer_norm.hpp"
 #include "parallax/layers/linear.hpp"
@@ -28,8 +29,8 @@ struct TokenInjectLayer {
     LayerNormLayer<InShape, T> norm;                     // (C)
 
     struct Cache {
-        Tensor<with_token, T> joined, djoined;
-        Tensor<InShape, T> merged, dmerged;
+        Tensor<with_token, T> joined;
+        Tensor<InShape, T> merged;
         typename LinearLayer<with_token, channels, false, T>::Cache merge;
         typename LayerNormLayer<InShape, T>::Cache norm;
     };
@@ -54,11 +55,14 @@ struct TokenInjectLayer {
     void backward(const Tensor<InShape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<InShape, T>& dx, Cache& c, Context& ctx)
     {
-        norm.backward(c.merged, y, dy, c.dmerged, c.norm, ctx);
-        merge.backward(c.joined, c.merged, c.dmerged, c.djoined, c.merge, ctx);
+        Workspace::Frame frame;  // this call's gradients
+        auto dmerged = frame.take<InShape, T>(x.batch());
+        auto djoined = frame.take<with_token, T>(x.batch());
+        norm.backward(c.merged, y, dy, dmerged, c.norm, ctx);
+        merge.backward(c.joined, c.merged, dmerged, djoined, c.merge, ctx);
         dx.resize(x.batch());
         for (std::size_t r = 0; r < x.batch() * rows; ++r)
-            std::copy_n(c.djoined.data() + r * (channels + 1), channels, dx.data() + r * channels);
+            std::copy_n(djoined.data() + r * (channels + 1), channels, dx.data() + r * channels);
     }
 
     template <class F>

@@ -11,6 +11,7 @@
 #pragma once
 
 #include "parallax/core/kernels.hpp"
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/detail/window_attention_kernels.hpp"
 #include "parallax/layers/linear.hpp"
@@ -69,8 +70,6 @@ struct WindowAttentionLayer {
         Tensor<Shape<tokens, 3 * channels>, T> qkv;     // per token [q | k | v]
         Tensor<Shape<tokens, channels>, T> attended;    // softmax(...) v, per token, before proj
         Tensor<Shape<windows, Heads, window_tokens, padded_tokens>, T> probs;  // softmax rows per window and head (padding 0)
-        Tensor<Shape<tokens, channels>, T> dattended;
-        Tensor<Shape<tokens, 3 * channels>, T> dqkv;
         Tensor<Shape<mask_classes, Heads, window_tokens, padded_tokens>, T> bias;  // bias + mask, -inf on padding (batch 1)
         Tensor<Shape<12 * tiles::tile>, T> scratch;     // one set of tiles per thread chunk (batch = chunks)
         Tensor<Shape<Heads, window_tokens, padded_tokens>, T> dbias;  // per-chunk sums of dS (batch = chunks)
@@ -154,11 +153,12 @@ struct WindowAttentionLayer {
         PARALLAX_ASSERT(cache.probs.batch() == x.batch(),
                         "parallax::WindowAttention: backward needs the cache of a forward on the same batch");
         const std::size_t batch = x.batch();
-        cache.dattended.resize(batch);
-        cache.dqkv.resize(batch);
+        Workspace::Frame frame;  // gradients of the projections' inputs: this call only
+        auto dattended = frame.take<Shape<tokens, channels>, T>(batch);
+        auto dqkv = frame.take<Shape<tokens, 3 * channels>, T>(batch);
         const auto dy_tokens = dy.template reshape<Shape<tokens, channels>>();
         typename decltype(proj)::Cache none;
-        proj.backward(cache.attended, cache.attended, dy_tokens, cache.dattended, none, ctx);
+        proj.backward(cache.attended, cache.attended, dy_tokens, dattended, none, ctx);
 
         // Bias-table gradients are summed per thread chunk, then reduced in chunk order (deterministic).
         const std::size_t items = batch * windows, chunks = kernels::chunk_count(ctx.pool, items, 1);
@@ -167,7 +167,8 @@ struct WindowAttentionLayer {
         cache.dbias.zero();
         kernels::for_chunks(ctx.pool, items, chunks, [&](std::size_t c, std::size_t begin, std::size_t end) {
             for (std::size_t bw = begin; bw < end; ++bw)
-                attend_window_backward(bw / windows, bw % windows, cache, cache.scratch.sample(c), cache.dbias.sample(c));
+                attend_window_backward(bw / windows, bw % windows, cache, dattended.sample(bw / windows), dqkv.sample(bw / windows),
+                                       cache.scratch.sample(c), cache.dbias.sample(c));
         });
         T* table_grad = relative_position_bias_table.grad.data();
         for (std::size_t c = 0; c < chunks; ++c)
@@ -182,7 +183,7 @@ struct WindowAttentionLayer {
         auto dx_tokens = Tensor<Shape<tokens, channels>, T>::view(dx.data(), batch);
         const auto x_tokens = x.template reshape<Shape<tokens, channels>>();
         typename decltype(qkv)::Cache none2;
-        qkv.backward(x_tokens, cache.qkv, cache.dqkv, dx_tokens, none2, ctx);
+        qkv.backward(x_tokens, cache.qkv, dqkv, dx_tokens, none2, ctx);
     }
 
     template <class F>
@@ -253,13 +254,12 @@ private:
         }
     }
 
-    void attend_window_backward(std::size_t b, std::size_t w, Cache& cache, T* scratch, T* dbias) const
+    // dout_sample: d loss / d attended of sample b; dqkv: its d loss / d qkv, written for window w's tokens.
+    void attend_window_backward(std::size_t b, std::size_t w, Cache& cache, const T* dout_sample, T* dqkv, T* scratch, T* dbias) const
     {
         constexpr std::size_t N = window_tokens, D = head_dim, np = tiles::np, dp = tiles::dp, ts = tiles::tile;
         const T scale = T(1) / std::sqrt(T(head_dim));
         const T* qkv_sample = cache.qkv.sample(b);
-        const T* dout_sample = cache.dattended.sample(b);
-        T* dqkv = cache.dqkv.sample(b);
         // Tiles 0-3 are the forward's; each tile keeps one layout, so its padding stays zero.
         T *q = scratch + 4 * ts, *k = q + ts, *vt = k + ts, *dout = vt + ts, *ds = dout + ts, *dq = ds + ts, *dk = dq + ts, *dv = dk + ts;
         const std::uint32_t* tok = window_token.data() + w * N;

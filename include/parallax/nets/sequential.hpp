@@ -8,8 +8,10 @@
 #pragma once
 
 #include "parallax/core/check.hpp"
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 
+#include <algorithm>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -38,6 +40,7 @@ template <class... Ls>
 struct tensors_of<std::tuple<Ls...>> {
     using outputs = std::tuple<Tensor<typename Ls::out_shape, typename Ls::value_type>...>;
     using caches = std::tuple<typename Ls::Cache...>;
+    static constexpr std::size_t largest_output = std::max({Ls::out_shape::size...});  // per sample
 };
 }  // namespace detail
 
@@ -55,7 +58,6 @@ struct SequentialLayer {
     struct Cache {
         typename detail::tensors_of<layers_type>::caches layers;
         typename detail::tensors_of<layers_type>::outputs outputs;  // outputs[i] = layer i's output (the last unused: y is the caller's)
-        typename detail::tensors_of<layers_type>::outputs grads;    // grads[i] = d loss / d outputs[i] (the last unused)
     };
 
     template <std::size_t I>
@@ -68,10 +70,16 @@ struct SequentialLayer {
         forward_from<0>(x, y, cache, ctx);
     }
 
+    // d loss / d outputs[i] lives only until layer i's backward has used it, so two buffers of the
+    // largest output, alternating, hold them all (on the thread's workspace, for this call).
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& cache, Context& ctx)
     {
-        backward_from<depth - 1>(x, y, dy, dx, cache, ctx);
+        Workspace::Frame frame;
+        using Grad = Tensor<Shape<detail::tensors_of<layers_type>::largest_output>, T>;
+        Grad grads[2];
+        if constexpr (depth > 1) grads[0] = frame.take<typename Grad::shape, T>(x.batch()), grads[1] = frame.take<typename Grad::shape, T>(x.batch());
+        backward_from<depth - 1>(x, y, dy, dx, cache, grads, ctx);
     }
 
     template <class F>
@@ -116,24 +124,33 @@ private:
         }
     }
 
-    template <std::size_t I>
+    // d loss / d outputs[I] of a batch, in grads[I % 2].
+    template <std::size_t I, class G>
+    static auto grad_view(G* grads, std::size_t batch) noexcept
+    {
+        using Out = std::tuple_element_t<I, typename detail::tensors_of<layers_type>::outputs>;
+        return Out::view(grads[I % 2].data(), batch);
+    }
+
+    template <std::size_t I, class G>
     void backward_from(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
-                       Tensor<in_shape, T>& dx, Cache& cache, Context& ctx)
+                       Tensor<in_shape, T>& dx, Cache& cache, G* grads, Context& ctx)
     {
         auto& layer = std::get<I>(layers);
         const auto& layer_y = [&]() -> const auto& {
             if constexpr (I + 1 == depth) return y; else return std::get<I>(cache.outputs);
         }();
-        const auto& layer_dy = [&]() -> const auto& {
-            if constexpr (I + 1 == depth) return dy; else return std::get<I>(cache.grads);
-        }();
-        if constexpr (I == 0) {
-            layer.backward(x, layer_y, layer_dy, dx, std::get<0>(cache.layers), ctx);
-        } else {
-            auto& layer_dx = std::get<I - 1>(cache.grads);
-            layer.backward(std::get<I - 1>(cache.outputs), layer_y, layer_dy, layer_dx, std::get<I>(cache.layers), ctx);
-            backward_from<I - 1>(x, y, dy, dx, cache, ctx);
-        }
+        auto call = [&](const auto& layer_dy) {
+            if constexpr (I == 0) {
+                layer.backward(x, layer_y, layer_dy, dx, std::get<0>(cache.layers), ctx);
+            } else {
+                auto layer_dx = grad_view<I - 1>(grads, x.batch());
+                layer.backward(std::get<I - 1>(cache.outputs), layer_y, layer_dy, layer_dx, std::get<I>(cache.layers), ctx);
+            }
+        };
+        if constexpr (I + 1 == depth) call(dy);
+        else call(grad_view<I>(grads, x.batch()));
+        if constexpr (I > 0) backward_from<I - 1>(x, y, dy, dx, cache, grads, ctx);
     }
 };
 
