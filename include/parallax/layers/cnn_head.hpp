@@ -8,6 +8,7 @@
 #pragma once
 
 #include "parallax/core/kernels.hpp"
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/conv2d.hpp"
 
@@ -29,7 +30,6 @@ struct CnnHeadLayer {
 
     struct Cache {
         typename Conv::Cache conv;
-        Tensor<out_shape, T> dz;  // (H, W, Out) d loss / d (pre-sigmoid logits)
     };
 
     void init(Rng& rng) { conv.init(rng); }
@@ -47,11 +47,12 @@ struct CnnHeadLayer {
     {
         PARALLAX_ASSERT(y.batch() == x.batch() && dy.batch() == x.batch(),
                         "parallax::CnnHead: backward needs the output of a forward on the same batch");
-        c.dz.resize(x.batch());
+        Workspace::Frame frame;
+        auto dz = frame.take<out_shape, T>(x.batch());  // d loss / d (pre-sigmoid logits)
         kernels::for_blocks(ctx.pool, y.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
-            kernels::sigmoid_backward(y.data() + b, dy.data() + b, c.dz.data() + b, e - b);
+            kernels::sigmoid_backward(y.data() + b, dy.data() + b, dz.data() + b, e - b);
         });
-        conv.backward(x, y, c.dz, dx, c.conv, ctx);
+        conv.backward(x, y, dz, dx, c.conv, ctx);
     }
 
     template <class F>

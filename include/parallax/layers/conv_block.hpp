@@ -7,6 +7,7 @@
 //   block.forward(x, y, cache, ctx);                // ctx.mode picks batch or running BN statistics
 #pragma once
 
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/batch_norm2d.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/conv2d.hpp"
@@ -39,7 +40,6 @@ struct ConvBlockLayer {
         typename Norm::Cache norm1, norm4;
         typename Conv3::Cache conv3;
         Tensor<out_shape, T> c0, r2, c3;  // (H, W, Out): conv0 out, ReLU(BN1) (conv3's input), conv3 out
-        Tensor<out_shape, T> d1, d2;      // (H, W, Out) backward scratch
     };
 
     void init(Rng& rng)
@@ -64,16 +64,18 @@ struct ConvBlockLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache& c, Context& ctx)
     {
-        backward_to_conv0(x, y, dy, c, ctx);
-        conv0.backward(x, c.c0, c.d2, dx, c.conv0, ctx);
+        Workspace::Frame frame;  // this call's gradients
+        auto d2 = backward_to_conv0(x, y, dy, c, frame, ctx);
+        conv0.backward(x, c.c0, d2, dx, c.conv0, ctx);
     }
 
     // backward without dx: for a net's first layer, whose input (the image) needs no gradient.
     void backward_parameters(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                              Cache& c, Context& ctx)
     {
-        backward_to_conv0(x, y, dy, c, ctx);
-        conv0.backward_parameters(x, c.c0, c.d2, c.conv0, ctx);
+        Workspace::Frame frame;
+        auto d2 = backward_to_conv0(x, y, dy, c, frame, ctx);
+        conv0.backward_parameters(x, c.c0, d2, c.conv0, ctx);
     }
 
     template <class F>
@@ -93,16 +95,19 @@ struct ConvBlockLayer {
 
 private:
     // Everything down to conv0's output gradient, left in c.d2.
-    void backward_to_conv0(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy, Cache& c,
-                           Context& ctx)
+    // Returns d loss / d conv0's output, taken from `frame`.
+    Tensor<out_shape, T> backward_to_conv0(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
+                                           Cache& c, Workspace::Frame& frame, Context& ctx)
     {
         PARALLAX_ASSERT(c.c3.batch() == x.batch() && y.batch() == x.batch() && dy.batch() == x.batch(),
                         "parallax::ConvBlock: backward needs the cache and output of a forward on the same batch");
-        detail::relu_backward_from_output(y, dy, c.d1, ctx.pool);
-        norm4.backward(c.c3, y, c.d1, c.d2, c.norm4, ctx);
-        conv3.backward(c.r2, c.c3, c.d2, c.d1, c.conv3, ctx);
-        detail::relu_backward_from_output(c.r2, c.d1, c.d1, ctx.pool);
-        norm1.backward(c.c0, c.r2, c.d1, c.d2, c.norm1, ctx);
+        auto d1 = frame.take<out_shape, T>(x.batch()), d2 = frame.take<out_shape, T>(x.batch());
+        detail::relu_backward_from_output(y, dy, d1, ctx.pool);
+        norm4.backward(c.c3, y, d1, d2, c.norm4, ctx);
+        conv3.backward(c.r2, c.c3, d2, d1, c.conv3, ctx);
+        detail::relu_backward_from_output(c.r2, d1, d1, ctx.pool);
+        norm1.backward(c.c0, c.r2, d1, d2, c.norm1, ctx);
+        return d2;
     }
 };
 

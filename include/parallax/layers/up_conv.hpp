@@ -7,6 +7,7 @@
 //   up.forward(x, y, cache, ctx);
 #pragma once
 
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/batch_norm2d.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/conv2d.hpp"
@@ -39,8 +40,8 @@ struct UpConvLayer {
         typename Up::Cache upsample;
         typename Conv::Cache conv1;
         typename Norm::Cache norm2;
-        Tensor<up_shape, T> u, du;       // (2H, 2W, C) the upsampled input and its gradient
-        Tensor<out_shape, T> c1, d1, d2; // (2H, 2W, Out) conv out; backward scratch
+        Tensor<up_shape, T> u;   // (2H, 2W, C) the upsampled input
+        Tensor<out_shape, T> c1; // (2H, 2W, Out) conv out
     };
 
     void init(Rng& rng)
@@ -62,10 +63,13 @@ struct UpConvLayer {
     {
         PARALLAX_ASSERT(c.c1.batch() == x.batch() && y.batch() == x.batch() && dy.batch() == x.batch(),
                         "parallax::UpConv: backward needs the cache and output of a forward on the same batch");
-        detail::relu_backward_from_output(y, dy, c.d1, ctx.pool);
-        norm2.backward(c.c1, y, c.d1, c.d2, c.norm2, ctx);
-        conv1.backward(c.u, c.c1, c.d2, c.du, c.conv1, ctx);
-        upsample.backward(x, c.u, c.du, dx, c.upsample, ctx);
+        Workspace::Frame frame;  // this call's gradients
+        auto d1 = frame.take<out_shape, T>(x.batch()), d2 = frame.take<out_shape, T>(x.batch());
+        auto du = frame.take<up_shape, T>(x.batch());
+        detail::relu_backward_from_output(y, dy, d1, ctx.pool);
+        norm2.backward(c.c1, y, d1, d2, c.norm2, ctx);
+        conv1.backward(c.u, c.c1, d2, du, c.conv1, ctx);
+        upsample.backward(x, c.u, du, dx, c.upsample, ctx);
     }
 
     template <class F>

@@ -7,6 +7,7 @@
 // Names are the thesis code's state_dict names, so its checkpoints load with io::load_safetensors.
 #pragma once
 
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/cnn_head.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/token_inject.hpp"
@@ -97,15 +98,11 @@ struct CnnNet {
         Tensor<e2_shape, T> e2;
         Tensor<e3_shape, T> e3;
         Tensor<e4_shape, T> e4;
-        Tensor<bottleneck_shape, T> t5, dt5, de5;           // token output and gradients
-        Tensor<typename Level5::out_shape, T> dec5, ddec5;  // (H/8, W/8, 8 Base)
-        Tensor<typename Level4::out_shape, T> dec4, ddec4;  // (H/4, W/4, 4 Base)
-        Tensor<typename Level3::out_shape, T> dec3, ddec3;  // (H/2, W/2, 2 Base)
-        Tensor<typename Level2::out_shape, T> dec2, ddec2;  // (H, W, Base)
-        Tensor<e4_shape, T> dskip4;                         // gradients reaching the skips (U-Net only)
-        Tensor<e3_shape, T> dskip3;
-        Tensor<e2_shape, T> dskip2;
-        Tensor<e1_shape, T> dskip1;
+        Tensor<bottleneck_shape, T> t5;           // token output
+        Tensor<typename Level5::out_shape, T> dec5;  // (H/8, W/8, 8 Base)
+        Tensor<typename Level4::out_shape, T> dec4;  // (H/4, W/4, 4 Base)
+        Tensor<typename Level3::out_shape, T> dec3;  // (H/2, W/2, 2 Base)
+        Tensor<typename Level2::out_shape, T> dec2;  // (H, W, Base)
         bool from_forward = false;  // backward needs the activations forward() left here
     };
 
@@ -168,15 +165,26 @@ struct CnnNet {
                         "parallax::CnnUNet / CnnEncoderDecoder: backward needs the cache of a forward() on the same batch");
         (void)direction;  // the token's cache holds it
         Latent& z = c.latent;
-        head.backward(c.dec2, y, dy, c.ddec2, c.head, ctx);
-        level2.backward(c.dec3, c.dec2, c.ddec2, c.ddec3, Skips ? &c.dskip1 : nullptr, c.level2, ctx);
-        level3.backward(c.dec4, c.dec3, c.ddec3, c.ddec4, Skips ? &c.dskip2 : nullptr, c.level3, ctx);
-        level4.backward(c.dec5, c.dec4, c.ddec4, c.ddec5, Skips ? &c.dskip3 : nullptr, c.level4, ctx);
-        level5.backward(c.t5, c.dec5, c.ddec5, c.dt5, Skips ? &c.dskip4 : nullptr, c.level5, ctx);
-        image_identity_merge.backward(z.bottleneck, c.t5, c.dt5, c.de5, c.token, ctx);
+        const std::size_t n = image.batch();
+        Workspace::Frame frame;  // this call's gradients; the skips' live until the encoder has used them
+        auto dskip1 = frame.take<e1_shape, T>(Skips ? n : 0), dskip2 = frame.take<e2_shape, T>(Skips ? n : 0);
+        auto dskip3 = frame.take<e3_shape, T>(Skips ? n : 0), dskip4 = frame.take<e4_shape, T>(Skips ? n : 0);
+        auto de5 = frame.take<bottleneck_shape, T>(n);
+        {
+            Workspace::Frame decoder;
+            auto ddec2 = decoder.take<typename Level2::out_shape, T>(n), ddec3 = decoder.take<typename Level3::out_shape, T>(n);
+            auto ddec4 = decoder.take<typename Level4::out_shape, T>(n), ddec5 = decoder.take<typename Level5::out_shape, T>(n);
+            auto dt5 = decoder.take<bottleneck_shape, T>(n);
+            head.backward(c.dec2, y, dy, ddec2, c.head, ctx);
+            level2.backward(c.dec3, c.dec2, ddec2, ddec3, Skips ? &dskip1 : nullptr, c.level2, ctx);
+            level3.backward(c.dec4, c.dec3, ddec3, ddec4, Skips ? &dskip2 : nullptr, c.level3, ctx);
+            level4.backward(c.dec5, c.dec4, ddec4, ddec5, Skips ? &dskip3 : nullptr, c.level4, ctx);
+            level5.backward(c.t5, c.dec5, ddec5, dt5, Skips ? &dskip4 : nullptr, c.level5, ctx);
+            image_identity_merge.backward(z.bottleneck, c.t5, dt5, de5, c.token, ctx);
+        }
         encoder.backward(image, Skips ? z.skip1 : c.e1, Skips ? z.skip2 : c.e2, Skips ? z.skip3 : c.e3, Skips ? z.skip4 : c.e4,
-                         z.bottleneck, c.de5, Skips ? &c.dskip1 : nullptr, Skips ? &c.dskip2 : nullptr,
-                         Skips ? &c.dskip3 : nullptr, Skips ? &c.dskip4 : nullptr, c.encoder, ctx);
+                         z.bottleneck, de5, Skips ? &dskip1 : nullptr, Skips ? &dskip2 : nullptr, Skips ? &dskip3 : nullptr,
+                         Skips ? &dskip4 : nullptr, c.encoder, ctx);
     }
 
     template <class F>

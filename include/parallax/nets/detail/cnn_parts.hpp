@@ -8,6 +8,7 @@
 #pragma once
 
 #include "parallax/core/kernels.hpp"
+#include "parallax/core/workspace.hpp"
 #include "parallax/layers/concat.hpp"
 #include "parallax/layers/concepts.hpp"
 #include "parallax/layers/conv_block.hpp"
@@ -69,14 +70,10 @@ struct CnnEncoder {
         typename Pool2::Cache pool2;
         typename Pool3::Cache pool3;
         typename Pool4::Cache pool4;
-        Tensor<typename Pool1::out_shape, T> p1, dp1;  // (H/2, W/2, Base)
-        Tensor<typename Pool2::out_shape, T> p2, dp2;  // (H/4, W/4, 2 Base)
-        Tensor<typename Pool3::out_shape, T> p3, dp3;  // (H/8, W/8, 4 Base)
-        Tensor<typename Pool4::out_shape, T> p4, dp4;  // (H/16, W/16, 8 Base)
-        Tensor<e1_shape, T> de1;
-        Tensor<e2_shape, T> de2;
-        Tensor<e3_shape, T> de3;
-        Tensor<e4_shape, T> de4;
+        Tensor<typename Pool1::out_shape, T> p1;  // (H/2, W/2, Base)
+        Tensor<typename Pool2::out_shape, T> p2;  // (H/4, W/4, 2 Base)
+        Tensor<typename Pool3::out_shape, T> p3;  // (H/8, W/8, 4 Base)
+        Tensor<typename Pool4::out_shape, T> p4;  // (H/16, W/16, 8 Base)
     };
 
     void init(Rng& rng)
@@ -110,19 +107,25 @@ struct CnnEncoder {
                   const Tensor<e5_shape, T>& de5, const Tensor<e1_shape, T>* dskip1, const Tensor<e2_shape, T>* dskip2,
                   const Tensor<e3_shape, T>* dskip3, const Tensor<e4_shape, T>* dskip4, Cache& c, Context& ctx)
     {
-        conv5.backward(c.p4, e5, de5, c.dp4, c.conv5, ctx);
-        pool4.backward(e4, c.p4, c.dp4, c.de4, c.pool4, ctx);
-        add_skip(c.de4, dskip4, ctx);
-        conv4.backward(c.p3, e4, c.de4, c.dp3, c.conv4, ctx);
-        pool3.backward(e3, c.p3, c.dp3, c.de3, c.pool3, ctx);
-        add_skip(c.de3, dskip3, ctx);
-        conv3.backward(c.p2, e3, c.de3, c.dp2, c.conv3, ctx);
-        pool2.backward(e2, c.p2, c.dp2, c.de2, c.pool2, ctx);
-        add_skip(c.de2, dskip2, ctx);
-        conv2.backward(c.p1, e2, c.de2, c.dp1, c.conv2, ctx);
-        pool1.backward(e1, c.p1, c.dp1, c.de1, c.pool1, ctx);
-        add_skip(c.de1, dskip1, ctx);
-        conv1.backward_parameters(image, e1, c.de1, c.conv1, ctx);  // the image needs no gradient
+        const std::size_t n = image.batch();
+        Workspace::Frame frame;  // this call's gradients
+        auto dp4 = frame.take<typename Pool4::out_shape, T>(n), dp3 = frame.take<typename Pool3::out_shape, T>(n);
+        auto dp2 = frame.take<typename Pool2::out_shape, T>(n), dp1 = frame.take<typename Pool1::out_shape, T>(n);
+        auto de4 = frame.take<e4_shape, T>(n), de3 = frame.take<e3_shape, T>(n);
+        auto de2 = frame.take<e2_shape, T>(n), de1 = frame.take<e1_shape, T>(n);
+        conv5.backward(c.p4, e5, de5, dp4, c.conv5, ctx);
+        pool4.backward(e4, c.p4, dp4, de4, c.pool4, ctx);
+        add_skip(de4, dskip4, ctx);
+        conv4.backward(c.p3, e4, de4, dp3, c.conv4, ctx);
+        pool3.backward(e3, c.p3, dp3, de3, c.pool3, ctx);
+        add_skip(de3, dskip3, ctx);
+        conv3.backward(c.p2, e3, de3, dp2, c.conv3, ctx);
+        pool2.backward(e2, c.p2, dp2, de2, c.pool2, ctx);
+        add_skip(de2, dskip2, ctx);
+        conv2.backward(c.p1, e2, de2, dp1, c.conv2, ctx);
+        pool1.backward(e1, c.p1, dp1, de1, c.pool1, ctx);
+        add_skip(de1, dskip1, ctx);
+        conv1.backward_parameters(image, e1, de1, c.conv1, ctx);  // the image needs no gradient
     }
 
     template <class F>
@@ -176,8 +179,8 @@ struct CnnUpLevel {
     struct Cache {
         typename Up::Cache up;
         typename Conv::Cache conv;
-        Tensor<up_shape, T> u, du;             // (2h, 2w, Out)
-        Tensor<conv_in_shape, T> joined, dj;   // (2h, 2w, 2 Out) with a skip; unused without
+        Tensor<up_shape, T> u;              // (2h, 2w, Out)
+        Tensor<conv_in_shape, T> joined;    // (2h, 2w, 2 Out) with a skip; unused without
     };
 
     void init(Rng& rng)
@@ -204,14 +207,17 @@ struct CnnUpLevel {
     void backward(const Tensor<InShape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
                   Tensor<InShape, T>& dx, Tensor<skip_shape, T>* dskip, Cache& c, Context& ctx)
     {
+        Workspace::Frame frame;  // this call's gradients
+        auto du = frame.take<up_shape, T>(x.batch());
         if constexpr (Skip) {
             PARALLAX_ASSERT(dskip != nullptr, "parallax::CnnUpLevel: a U-Net level needs somewhere to put the skip's gradient");
-            conv.backward(c.joined, y, dy, c.dj, c.conv, ctx);
-            cat.backward(c.dj, *dskip, c.du, ctx);
+            auto dj = frame.take<conv_in_shape, T>(x.batch());
+            conv.backward(c.joined, y, dy, dj, c.conv, ctx);
+            cat.backward(dj, *dskip, du, ctx);
         } else {
-            conv.backward(c.u, y, dy, c.du, c.conv, ctx);
+            conv.backward(c.u, y, dy, du, c.conv, ctx);
         }
-        up.backward(x, c.u, c.du, dx, c.up, ctx);
+        up.backward(x, c.u, du, dx, c.up, ctx);
     }
 
     template <class F>
