@@ -11,6 +11,7 @@
 //   int main(int argc, char** argv) { return cli::run("train_x", argc, argv, [&](const cli::World* world) { ... }); }
 #pragma once
 
+#include "parallax/core/data_parallel.hpp"
 #include "parallax/io/json_config.hpp"
 #if PARALLAX_EXAMPLES_MPI
 #include "parallax/dist/mpi.hpp"
@@ -94,7 +95,8 @@ enum class MpiThreads { funneled, multiple };  // multiple: threads besides main
 // (dist::run_ranks), so no rank waits forever. Otherwise program(nullptr) runs as one process and an
 // exception ends it with "name: message" and exit status 1.
 template <class F>
-int run(std::string_view name, int argc, char** argv, F&& program, [[maybe_unused]] MpiThreads threads = MpiThreads::funneled)
+int run(std::string_view name, [[maybe_unused]] int argc, [[maybe_unused]] char** argv, F&& program,
+        [[maybe_unused]] MpiThreads threads = MpiThreads::funneled)
 {
 #if PARALLAX_EXAMPLES_MPI
     if (launched_by_mpirun()) {

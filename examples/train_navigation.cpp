@@ -140,7 +140,7 @@ int main(int argc, char** argv)
 {
     return cli::run(
         "train_navigation", argc, argv,
-        [&](const cli::World* world) {
+        [&]([[maybe_unused]] const cli::World* world) {
 #if PARALLAX_EXAMPLES_MPI
             if (world) {  // the asynchronous auxiliary trainer's thread runs its collectives on a communicator of its own
                 const dist::Communicator aux = world->duplicate();

@@ -89,17 +89,19 @@ void split_stage(Stage& stage, typename Stage::Cache& sc, const std::string& nam
                 static thread_local typename decltype(blk.mlp.act)::Cache gc;
                 static thread_local Tensor<typename Blk::in_shape> t, dt;
                 static thread_local Tensor<typename Blk::Hidden> th, dth;
+                static thread_local Tensor<typename Blk::in_shape> dy;  // an incoming gradient (its values do not change the time)
+                if (dy.batch() != c.h.batch()) dy.resize(c.h.batch()), dy.fill(1e-3f);
                 bk.time(name + " norm f", [&] { blk.norm1.forward(c.h, t, nc, ctx); blk.norm2.forward(c.h, t, nc, ctx); });
-                bk.time(name + " norm b", [&] { blk.norm1.backward(c.h, t, c.d_c, dt, nc, ctx); blk.norm2.backward(c.h, t, c.d_c, dt, nc, ctx); });
+                bk.time(name + " norm b", [&] { blk.norm1.backward(c.h, t, dy, dt, nc, ctx); blk.norm2.backward(c.h, t, dy, dt, nc, ctx); });
                 bk.time(name + " attn f", [&] { blk.attn.forward(c.n1, t, ac, ctx); });
-                bk.time(name + " attn b", [&] { blk.attn.backward(c.n1, t, c.d_c, dt, ac, ctx); });
+                bk.time(name + " attn b", [&] { blk.attn.backward(c.n1, t, dy, dt, ac, ctx); });
                 bk.time(name + " mlp f", [&] {
                     blk.mlp.fc1.forward(c.n2, th, f1c, ctx);
                     blk.mlp.act.forward(th, c.g, gc, ctx);
                     blk.mlp.fc2.forward(c.g, t, f2c, ctx);
                 });
                 bk.time(name + " mlp b", [&] {
-                    blk.mlp.fc2.backward(c.g, t, c.d_c, th, f2c, ctx);
+                    blk.mlp.fc2.backward(c.g, t, dy, th, f2c, ctx);
                     blk.mlp.act.backward(c.f1, c.g, th, dth, gc, ctx);
                     blk.mlp.fc1.backward(c.n2, c.f1, dth, dt, f1c, ctx);
                 });

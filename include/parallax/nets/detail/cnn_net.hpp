@@ -167,13 +167,17 @@ struct CnnNet {
         Latent& z = c.latent;
         const std::size_t n = image.batch();
         Workspace::Frame frame;  // this call's gradients; the skips' live until the encoder has used them
-        auto dskip1 = frame.take<e1_shape, T>(Skips ? n : 0), dskip2 = frame.take<e2_shape, T>(Skips ? n : 0);
-        auto dskip3 = frame.take<e3_shape, T>(Skips ? n : 0), dskip4 = frame.take<e4_shape, T>(Skips ? n : 0);
+        auto dskip1 = frame.take<e1_shape, T>(Skips ? n : 0);
+        auto dskip2 = frame.take<e2_shape, T>(Skips ? n : 0);
+        auto dskip3 = frame.take<e3_shape, T>(Skips ? n : 0);
+        auto dskip4 = frame.take<e4_shape, T>(Skips ? n : 0);
         auto de5 = frame.take<bottleneck_shape, T>(n);
         {
             Workspace::Frame decoder;
-            auto ddec2 = decoder.take<typename Level2::out_shape, T>(n), ddec3 = decoder.take<typename Level3::out_shape, T>(n);
-            auto ddec4 = decoder.take<typename Level4::out_shape, T>(n), ddec5 = decoder.take<typename Level5::out_shape, T>(n);
+            auto ddec2 = decoder.take<typename Level2::out_shape, T>(n);
+            auto ddec3 = decoder.take<typename Level3::out_shape, T>(n);
+            auto ddec4 = decoder.take<typename Level4::out_shape, T>(n);
+            auto ddec5 = decoder.take<typename Level5::out_shape, T>(n);
             auto dt5 = decoder.take<bottleneck_shape, T>(n);
             head.backward(c.dec2, y, dy, ddec2, c.head, ctx);
             level2.backward(c.dec3, c.dec2, ddec2, ddec3, Skips ? &dskip1 : nullptr, c.level2, ctx);

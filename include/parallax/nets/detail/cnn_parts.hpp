@@ -109,10 +109,14 @@ struct CnnEncoder {
     {
         const std::size_t n = image.batch();
         Workspace::Frame frame;  // this call's gradients
-        auto dp4 = frame.take<typename Pool4::out_shape, T>(n), dp3 = frame.take<typename Pool3::out_shape, T>(n);
-        auto dp2 = frame.take<typename Pool2::out_shape, T>(n), dp1 = frame.take<typename Pool1::out_shape, T>(n);
-        auto de4 = frame.take<e4_shape, T>(n), de3 = frame.take<e3_shape, T>(n);
-        auto de2 = frame.take<e2_shape, T>(n), de1 = frame.take<e1_shape, T>(n);
+        auto dp4 = frame.take<typename Pool4::out_shape, T>(n);
+        auto dp3 = frame.take<typename Pool3::out_shape, T>(n);
+        auto dp2 = frame.take<typename Pool2::out_shape, T>(n);
+        auto dp1 = frame.take<typename Pool1::out_shape, T>(n);
+        auto de4 = frame.take<e4_shape, T>(n);
+        auto de3 = frame.take<e3_shape, T>(n);
+        auto de2 = frame.take<e2_shape, T>(n);
+        auto de1 = frame.take<e1_shape, T>(n);
         conv5.backward(c.p4, e5, de5, dp4, c.conv5, ctx);
         pool4.backward(e4, c.p4, dp4, de4, c.pool4, ctx);
         add_skip(de4, dskip4, ctx);
