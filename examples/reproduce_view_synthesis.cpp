@@ -341,8 +341,7 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
     net->init(init);
     vision::ViewSynthesisTrainer trainer(*net, s.train, train.size(), cfg.seed, &pool);
     if (fs::exists(result)) {  // done; a depth study of a run another study trained scores its kept weights
-        const auto bytes = io::read_file(result);
-        io::Json row = io::Json::parse(bytes.begin(), bytes.end());
+        io::Json row = io::read_json(result);
         if (cfg.study == "depth" && !row.contains("depth")) {
             if (!fs::exists(ckpt))
                 throw io::Error("missing", ckpt.string(), "the depth study needs this finished run's weights; delete " + result.string() + " to train it again");
@@ -420,6 +419,16 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
     io::write_file_atomic(result, row.dump(1) + "\n");
     // result.json marks the setup done; the final weights stay (git ignores them) for a later depth study.
     return row;
+}
+
+// A setup's row when an earlier setup of this session was stopped by the budget: its result.json if a
+// previous session finished it (for the depth study, with its depth row), else null (not finished).
+io::Json finished_row(const StudyConfig& cfg, const Setup& s)
+{
+    const fs::path result = fs::path(cfg.out) / "runs" / s.key / "result.json";
+    if (!fs::exists(result)) return {};
+    const io::Json row = io::read_json(result);
+    return cfg.study == "depth" && !row.contains("depth") ? io::Json() : row;
 }
 
 using Runner = std::function<io::Json(const StudyConfig&, const Setup&, const Dataset&, ThreadPool&, Clock::time_point)>;
@@ -607,7 +616,7 @@ int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
         const Setup& s = setups[i];
         const Dataset& d = *std::find_if(data.begin(), data.end(), [&](const Dataset& x) { return x.path == s.dataset; });
         std::printf("%s: %s on %s\n", cfg.study.c_str(), s.net.c_str(), d.name.c_str());
-        io::Json row = mine_finished ? runner(s.net, cfg)(cfg, s, d, pool, session_start) : io::Json();
+        io::Json row = mine_finished ? runner(s.net, cfg)(cfg, s, d, pool, session_start) : finished_row(cfg, s);
         if (row.is_null()) mine_finished = false;
         trained[s.key] = row;
     }

@@ -2,7 +2,8 @@
 # Exact resume of examples/reproduce_view_synthesis: a study stopped by --time-budget after every
 # single training step (the program always takes one step per session) and re-run with the same --out
 # until it finishes must write the same report (every row, curve point and reference row; timings
-# aside) as a run that never stopped. Registered with ctest; about 10 s on 2 cores.
+# aside) as a run that never stopped; a setup finished in an earlier session is reported even when
+# an earlier setup of the study stops on the budget. Registered with ctest; about 10 s on 2 cores.
 #   scripts/check_reproduce_view_synthesis_resume.sh BUILD_DIR
 set -eu
 bin="$1/examples/reproduce_view_synthesis"
@@ -25,8 +26,13 @@ grep -q "resumed" "$tmp/session.log" || { echo "the last session did not resume"
 [ "$n" -ge 3 ] || { echo "the time budget never stopped the run ($n sessions)"; exit 1; }
 two="--study=architectures --data=$tmp/data --nets=[\"cnn_ed\",\"swin_ed\"] --pairs=[24,8] --epochs=1 --warmup_epochs=1 --threads=1 \
   --curve_images=4 --figure_pairs=2"
+"$bin" $two --out="$tmp/one" >/dev/null
+# A later setup finished in an earlier session is reported even when an earlier one stops on the budget.
+cp -r "$tmp/one" "$tmp/late" && rm -r "$tmp/late/runs/cnn_ed_"*
+rc=0
+"$bin" $two --out="$tmp/late" --time-budget=1e-9 >"$tmp/session.log" || rc=$?
+[ "$rc" -eq 3 ] || { cat "$tmp/session.log"; echo "the stopped study exited $rc, not 3"; exit 1; }
 if command -v mpirun >/dev/null 2>&1 && ldd "$bin" | grep -q libmpi; then
-    "$bin" $two --out="$tmp/one" >/dev/null
     OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 1 "$bin" $two --out="$tmp/mpi" \
         : -np 1 "$bin" $two --out="$tmp/mpi_rank1" >/dev/null
 fi
@@ -46,6 +52,13 @@ if a != b or not a["finished"]:
     sys.exit(1)
 print("resume exact")
 d = os.path.dirname(os.path.dirname(sys.argv[1]))
+one, late = (json.load(open(f"{d}/{n}/architectures.json")) for n in ("one", "late"))
+late_rows = {r["net"]: r for r in late["datasets"][0]["rows"] if "net" in r}
+one_swin = [r for r in one["datasets"][0]["rows"] if r.get("net") == "swin_ed"][0]
+if late_rows["cnn_ed"].get("finished") is not False or strip(late_rows["swin_ed"]) != strip(one_swin) or late["finished"]:
+    print("A FINISHED LATER SETUP IS NOT REPORTED AFTER A BUDGET STOP")
+    sys.exit(1)
+print("budget stop: the later finished setup is reported, the stopped one is not finished")
 if os.path.exists(f"{d}/mpi/architectures.json"):
     one, mpi = (strip(json.load(open(f"{d}/{n}/architectures.json"))) for n in ("one", "mpi"))
     if one != mpi or not one["finished"] or not os.path.exists(f"{d}/mpi_rank1/runs"):
