@@ -65,21 +65,21 @@ void naive_forward(const L& l, const Tensor<typename L::in_shape>& x, std::vecto
         for (std::size_t w = 0; w < L::windows; ++w)
             for (std::size_t h = 0; h < nh; ++h)
                 for (std::size_t i = 0; i < ws * ws; ++i) {
-                    const std::size_t ti = L::window_token[w * ws * ws + i];
+                    const std::size_t ti = l.window_token[w * ws * ws + i];
                     float logits[ws * ws];
                     float mx = -1e30f, sum = 0;
                     for (std::size_t j = 0; j < ws * ws; ++j) {
-                        const std::size_t tj = L::window_token[w * ws * ws + j];
+                        const std::size_t tj = l.window_token[w * ws * ws + j];
                         float dot = 0;
                         for (std::size_t e = 0; e < d; ++e) dot += qkv[ti * 3 * C + h * d + e] * qkv[tj * 3 * C + C + h * d + e];
-                        float m = (s > 0 && L::region[w * ws * ws + i] != L::region[w * ws * ws + j]) ? -100.f : 0.f;
+                        float m = (s > 0 && l.region[w * ws * ws + i] != l.region[w * ws * ws + j]) ? -100.f : 0.f;
                         logits[j] = dot / std::sqrt(float(d)) + l.relative_position_bias_table.value[L::bias_index[i * ws * ws + j] * nh + h] + m;
                         mx = std::max(mx, logits[j]);
                     }
                     for (auto& v : logits) sum += (v = std::exp(v - mx));
                     for (std::size_t e = 0; e < d; ++e) {
                         float acc = 0;
-                        for (std::size_t j = 0; j < ws * ws; ++j) acc += logits[j] * qkv[std::size_t(L::window_token[w * ws * ws + j]) * 3 * C + 2 * C + h * d + e];
+                        for (std::size_t j = 0; j < ws * ws; ++j) acc += logits[j] * qkv[std::size_t(l.window_token[w * ws * ws + j]) * 3 * C + 2 * C + h * d + e];
                         att[ti * C + h * d + e] = acc / sum;
                     }
                 }

@@ -553,6 +553,21 @@ std::size_t gathered_pieces(const GatheredRows<T>& a, std::size_t k0, std::size_
     return n;
 }
 
+// C[i : i + rows, j0 : j0 + nb] (c points at C[i, j0]) from one sliver of op(A), a packed B panel
+// at a time. Out of line and keyed on the sliver alone: every operand pairing that reads A the same
+// way shares one compiled copy (each was a copy of its own).
+template <class T, class Sliver>
+PARALLAX_NOINLINE void sweep_panels(std::size_t kc, const Sliver& sliver, const T* pb, std::size_t nb, T* c, std::size_t ldc, std::size_t rows,
+                                    T alpha, T beta)
+{
+    constexpr std::size_t nr = Blocking<T>::nr;
+    for (std::size_t q = 0; q < nb; q += nr, pb += kc * nr) {
+        const std::size_t cols = std::min(nr, nb - q);
+        if (cols == nr) micro_kernel<T, Blocking<T>::nv>(kc, sliver, pb, c + q, ldc, rows, cols, alpha, beta);
+        else micro_kernel_edge(kc, sliver, pb, c + q, ldc, rows, cols, alpha, beta);
+    }
+}
+
 // The stripe C[m0 : m1, n0 : n1] on the calling thread; A and B are Dense<T> or GatheredRows<T>.
 template <class T, class ASrc, class BSrc>
 void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, std::size_t n0, std::size_t n1, std::size_t K,
@@ -597,16 +612,8 @@ void gemm_stripe(const ASrc& A, const BSrc& B, std::size_t m0, std::size_t m1, s
             const std::size_t nb = std::min(nb_max, n1 - j0);
             if constexpr (is_gathered<BSrc>) pack_b(B, j0, nb, k0, kc, pb);
             else pack_b(B.trans, B.data, B.ld, j0, nb, k0, kc, pb);
-            // C[i : i + rows, j0 : j0 + nb] from one sliver of op(A), a B panel at a time.
             auto sweep = [&](const auto& sliver, std::size_t i, std::size_t rows) {
-                const T* bp = pb;
-                for (std::size_t q = 0; q < nb; q += nr) {
-                    const std::size_t cols = std::min(nr, nb - q);
-                    T* c = C + i * ldc + j0 + q;
-                    if (cols == nr) micro_kernel<T, Bl::nv>(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
-                    else micro_kernel_edge(kc, sliver, bp, c, ldc, rows, cols, alpha, b_eff);
-                    bp += kc * nr;
-                }
+                sweep_panels(kc, sliver, pb, nb, C + i * ldc + j0, ldc, rows, alpha, b_eff);
             };
             if constexpr (is_gathered_t<ASrc>) {
                 // op(A)'s rows are the gathered matrix's columns: consecutive within one of its runs,

@@ -20,8 +20,11 @@
 
 namespace parallax {
 
-template <ShapeType InShape, std::size_t Heads, std::size_t Window, std::size_t Shift, std::size_t MlpRatio = 4, class T = float>
-struct SwinBlockLayer {
+namespace detail {
+// SwinBlock but its shift, which only its attention's tables hold (detail::WindowAttentionCore):
+// a stage's plain and shifted blocks share one compiled copy.
+template <ShapeType InShape, std::size_t Heads, std::size_t Window, std::size_t MlpRatio, class T>
+struct SwinBlockCore {
     static_assert(InShape::rank == 3, "parallax::SwinBlock: input must be a token map Shape<H, W, C>");
     using in_shape = InShape;
     using out_shape = InShape;
@@ -32,7 +35,7 @@ struct SwinBlockLayer {
     static constexpr std::uint32_t version = 1;
 
     LayerNormLayer<InShape, T> norm1;
-    WindowAttentionLayer<InShape, Heads, Window, Shift, T> attn;
+    WindowAttentionCore<InShape, Heads, Window, T> attn;
     LayerNormLayer<InShape, T> norm2;
     struct Mlp {
         LinearLayer<InShape, hidden, true, T> fc1;   // (4C, C)
@@ -42,11 +45,10 @@ struct SwinBlockLayer {
     DropPathLayer<InShape, T> drop_path;  // one rate, drawn independently for each branch (timm)
 
     static constexpr std::size_t window = decltype(attn)::window;
-    static constexpr std::size_t shift = decltype(attn)::shift;
 
     struct Cache {
         typename LayerNormLayer<InShape, T>::Cache norm1, norm2;
-        typename WindowAttentionLayer<InShape, Heads, Window, Shift, T>::Cache attn;
+        typename WindowAttentionCore<InShape, Heads, Window, T>::Cache attn;
         typename DropPathLayer<InShape, T>::Cache drop1, drop2;
         typename LinearLayer<InShape, hidden, true, T>::Cache fc1;
         typename LinearLayer<Hidden, channels, true, T>::Cache fc2;
@@ -54,6 +56,8 @@ struct SwinBlockLayer {
         Tensor<InShape, T> n1, a, a_drop, h, n2, f2, f2_drop;   // (H, W, C) each
         Tensor<Hidden, T> f1, g;                               // (H, W, 4C)
     };
+
+    explicit SwinBlockCore(std::size_t shift) : attn(shift) {}
 
     void init(Rng& rng)
     {
@@ -114,6 +118,15 @@ struct SwinBlockLayer {
         mlp.fc1.visit_parameters(prefixed("mlp.fc1", f));
         mlp.fc2.visit_parameters(prefixed("mlp.fc2", f));
     }
+};
+
+}  // namespace detail
+
+template <ShapeType InShape, std::size_t Heads, std::size_t Window, std::size_t Shift, std::size_t MlpRatio = 4, class T = float>
+struct SwinBlockLayer : detail::SwinBlockCore<InShape, Heads, Window, MlpRatio, T> {
+    using Core = detail::SwinBlockCore<InShape, Heads, Window, MlpRatio, T>;
+    static constexpr std::size_t shift = WindowAttentionLayer<InShape, Heads, Window, Shift, T>::shift;
+    SwinBlockLayer() : Core(shift) {}
 };
 
 template <std::size_t Heads, std::size_t Window, std::size_t Shift = 0, std::size_t MlpRatio = 4>

@@ -34,19 +34,19 @@ constexpr std::size_t clamped_shift(std::size_t h, std::size_t w, std::size_t wi
 {
     return std::min(h, w) <= window ? 0 : shift;
 }
-}  // namespace detail
 
-template <ShapeType InShape, std::size_t Heads, std::size_t Window, std::size_t Shift, class T = float>
-struct WindowAttentionLayer {
+// WindowAttention but its shift: the shift only changes which tokens a window holds and its masks
+// (tables built by the constructor), so a stage's plain and shifted blocks, which alternate, run
+// one compiled copy of the code instead of one per shift (half of its compile time).
+template <ShapeType InShape, std::size_t Heads, std::size_t Window, class T>
+struct WindowAttentionCore {
     static_assert(InShape::rank == 3, "parallax::WindowAttention: input must be a token map Shape<H, W, C>");
     static constexpr std::size_t height = InShape::dim(0), width = InShape::dim(1), channels = InShape::dim(2);
     static constexpr std::size_t heads = Heads;
-    static constexpr std::size_t window = detail::clamped_window(height, width, Window);
-    static constexpr std::size_t shift = detail::clamped_shift(height, width, Window, Shift);
+    static constexpr std::size_t window = clamped_window(height, width, Window);
     static_assert(channels % Heads == 0, "parallax::WindowAttention: channels must be divisible by the number of heads");
     static_assert(height % window == 0 && width % window == 0,
                   "parallax::WindowAttention: H and W must be multiples of the window size (pick an image size or window that divides every stage)");
-    static_assert(shift < window, "parallax::WindowAttention: the shift must be smaller than the window");
 
     using in_shape = InShape;
     using out_shape = InShape;
@@ -62,45 +62,23 @@ struct WindowAttentionLayer {
     LinearLayer<Shape<tokens, channels>, channels, true, T> proj;         // (C, C)
     Param<Shape<table_size, Heads>, T> relative_position_bias_table;      // ((2w-1)^2, heads)
 
-    using tiles = detail::TileLayout<T, window_tokens, head_dim>;  // padded per-(window, head) tiles
+    using tiles = TileLayout<T, window_tokens, head_dim>;  // padded per-(window, head) tiles
     static constexpr std::size_t padded_tokens = tiles::np;
-    static constexpr std::size_t mask_classes = shift == 0 ? 1 : 4;       // inner, last column, last row, corner
 
     struct Cache {
         Tensor<Shape<tokens, 3 * channels>, T> qkv;     // per token [q | k | v]
         Tensor<Shape<tokens, channels>, T> attended;    // softmax(...) v, per token, before proj
         Tensor<Shape<windows, Heads, window_tokens, padded_tokens>, T> probs;  // softmax rows per window and head (padding 0)
-        Tensor<Shape<mask_classes, Heads, window_tokens, padded_tokens>, T> bias;  // bias + mask, -inf on padding (batch 1)
+        Tensor<Shape<Heads, window_tokens, padded_tokens>, T> bias;  // bias + mask, -inf on padding (batch = mask classes)
         Tensor<Shape<12 * tiles::tile>, T> scratch;     // one set of tiles per thread chunk (batch = chunks)
         Tensor<Shape<Heads, window_tokens, padded_tokens>, T> dbias;  // per-chunk sums of dS (batch = chunks)
     };
 
     // Window w, in-window token n -> token index in the unshifted map (torch.roll by -shift, then partition).
-    static constexpr auto window_token = [] {
-        std::array<std::uint32_t, tokens> idx{};
-        for (std::size_t w = 0; w < windows; ++w)
-            for (std::size_t n = 0; n < window_tokens; ++n) {
-                const std::size_t r = (w / (width / window)) * window + n / window;
-                const std::size_t c = (w % (width / window)) * window + n % window;
-                idx[w * window_tokens + n] = std::uint32_t(((r + shift) % height) * width + (c + shift) % width);
-            }
-        return idx;
-    }();
+    std::array<std::uint32_t, tokens> window_token{};
     // Region label (0..8) of every position on the shifted canvas, in window order; tokens of
     // different regions may not attend to each other.
-    static constexpr auto region = [] {
-        std::array<std::uint8_t, tokens> lab{};
-        auto band = [](std::size_t x, std::size_t extent) -> std::uint8_t {
-            return x < extent - window ? 0 : (x < extent - shift ? 1 : 2);
-        };
-        for (std::size_t w = 0; w < windows; ++w)
-            for (std::size_t n = 0; n < window_tokens; ++n) {
-                const std::size_t r = (w / (width / window)) * window + n / window;
-                const std::size_t c = (w % (width / window)) * window + n % window;
-                lab[w * window_tokens + n] = std::uint8_t(band(r, height) * 3 + band(c, width));
-            }
-        return lab;
-    }();
+    std::array<std::uint8_t, tokens> region{};
     // Query i, key j -> row of the bias table: (dh + w - 1) * (2w - 1) + (dw + w - 1), d = coord_i - coord_j.
     static constexpr auto bias_index = [] {
         std::array<std::uint16_t, window_tokens * window_tokens> idx{};
@@ -112,6 +90,20 @@ struct WindowAttentionLayer {
             }
         return idx;
     }();
+
+    // shift: after the clamp rule (WindowAttentionLayer::shift).
+    explicit WindowAttentionCore(std::size_t shift) : shift_(shift)
+    {
+        PARALLAX_ASSERT(shift < window, "parallax::WindowAttention: the shift must be smaller than the window");
+        auto band = [&](std::size_t x, std::size_t extent) -> std::uint8_t { return x < extent - window ? 0 : (x < extent - shift ? 1 : 2); };
+        for (std::size_t w = 0; w < windows; ++w)
+            for (std::size_t n = 0; n < window_tokens; ++n) {
+                const std::size_t r = (w / (width / window)) * window + n / window;
+                const std::size_t c = (w % (width / window)) * window + n % window;
+                window_token[w * window_tokens + n] = std::uint32_t(((r + shift) % height) * width + (c + shift) % width);
+                region[w * window_tokens + n] = std::uint8_t(band(r, height) * 3 + band(c, width));
+            }
+    }
 
     // timm: Linear weights trunc_normal(std 0.02) with bias 0, bias table trunc_normal(0.02), truncation at +-2 (absolute).
     void init(Rng& rng)
@@ -195,13 +187,15 @@ struct WindowAttentionLayer {
     }
 
 private:
+    std::size_t shift_;
     static constexpr std::size_t window_cols = width / window, window_rows = height / window;
     // With a shift, only the last window row and column see the wrap-around regions, so every
     // window shares its mask with one of four: (0, 0), (0, last), (last, 0), (last, last).
-    static std::size_t mask_class(std::size_t w) noexcept
+    std::size_t mask_classes() const noexcept { return shift_ == 0 ? 1 : 4; }  // inner, last column, last row, corner
+    std::size_t mask_class(std::size_t w) const noexcept
     {
-        if constexpr (shift == 0) return 0;
-        else return (w / window_cols == window_rows - 1 ? 2 : 0) + (w % window_cols == window_cols - 1 ? 1 : 0);
+        if (shift_ == 0) return 0;
+        return (w / window_cols == window_rows - 1 ? 2 : 0) + (w % window_cols == window_cols - 1 ? 1 : 0);
     }
     static constexpr std::size_t class_window(std::size_t cls) noexcept
     {
@@ -209,18 +203,18 @@ private:
     }
 
     // (class, head, i, j): table[bias_index] + mask (-100 across regions, SPEC §1.1), -inf on padding.
-    void build_bias(Tensor<Shape<mask_classes, Heads, window_tokens, padded_tokens>, T>& bias) const
+    void build_bias(Tensor<Shape<Heads, window_tokens, padded_tokens>, T>& bias) const
     {
-        bias.resize(1);
+        bias.resize(mask_classes());
         const T* table = relative_position_bias_table.data();
         T* out = bias.data();
-        for (std::size_t cls = 0; cls < mask_classes; ++cls) {
+        for (std::size_t cls = 0; cls < mask_classes(); ++cls) {
             const std::uint8_t* lab = region.data() + class_window(cls) * window_tokens;
             for (std::size_t h = 0; h < Heads; ++h)
                 for (std::size_t i = 0; i < window_tokens; ++i, out += padded_tokens)
                     for (std::size_t j = 0; j < padded_tokens; ++j) {
                         if (j >= window_tokens) out[j] = -std::numeric_limits<T>::infinity();
-                        else out[j] = table[bias_index[i * window_tokens + j] * Heads + h] + (shift > 0 && lab[i] != lab[j] ? T(-100) : T(0));
+                        else out[j] = table[bias_index[i * window_tokens + j] * Heads + h] + (shift_ > 0 && lab[i] != lab[j] ? T(-100) : T(0));
                     }
         }
     }
@@ -246,7 +240,7 @@ private:
             for (std::size_t n = 0; n < N; ++n)
                 for (std::size_t e = 0; e < D; ++e) kt[e * np + n] = rows[n][channels + h * D + e];
             T* p = cache.probs.sample(b) + (w * Heads + h) * N * np;
-            detail::attention_forward<T, N, D>(q, kt, v, bias + h * N * np, p, o);
+            attention_forward<T, N, D>(q, kt, v, bias + h * N * np, p, o);
             for (std::size_t n = 0; n < N; ++n) {
                 T* dst = out + std::size_t(tok[n]) * channels + h * D;
                 for (std::size_t e = 0; e < D; ++e) dst[e] = o[n * dp + e];
@@ -276,7 +270,7 @@ private:
             for (std::size_t n = 0; n < N; ++n)
                 for (std::size_t e = 0; e < D; ++e) vt[e * np + n] = rows[n][2 * channels + h * D + e];
             const T* p = cache.probs.sample(b) + (w * Heads + h) * N * np;
-            detail::attention_backward<T, N, D>(q, k, vt, p, dout, ds, dbias + h * N * np, dq, dk, dv);
+            attention_backward<T, N, D>(q, k, vt, p, dout, ds, dbias + h * N * np, dq, dk, dv);
             for (std::size_t n = 0; n < N; ++n) {
                 T* dst = dqkv + std::size_t(tok[n]) * 3 * channels + h * D;
                 for (std::size_t e = 0; e < D; ++e) dst[e] = dq[n * dp + e] * scale;
@@ -285,6 +279,16 @@ private:
             }
         }
     }
+};
+
+}  // namespace detail
+
+template <ShapeType InShape, std::size_t Heads, std::size_t Window, std::size_t Shift, class T = float>
+struct WindowAttentionLayer : detail::WindowAttentionCore<InShape, Heads, Window, T> {
+    using Core = detail::WindowAttentionCore<InShape, Heads, Window, T>;
+    static constexpr std::size_t shift = detail::clamped_shift(InShape::dim(0), InShape::dim(1), Window, Shift);
+    static_assert(shift < Core::window, "parallax::WindowAttention: the shift must be smaller than the window");
+    WindowAttentionLayer() : Core(shift) {}
 };
 
 template <std::size_t Heads, std::size_t Window, std::size_t Shift = 0>
