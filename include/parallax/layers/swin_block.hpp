@@ -53,8 +53,8 @@ struct SwinBlockCore {
         typename LinearLayer<InShape, hidden, true, T>::Cache fc1;
         typename LinearLayer<Hidden, channels, true, T>::Cache fc2;
         typename GELULayer<Hidden, T>::Cache act;
-        Tensor<InShape, T> n1, a, a_drop, h, n2, f2, f2_drop;   // (H, W, C) each
-        Tensor<Hidden, T> f1, g;                               // (H, W, 4C)
+        Tensor<InShape, T> n1, h, n2;   // (H, W, C) each: what backward reads (the branches' outputs it does not)
+        Tensor<Hidden, T> f1, g;        // (H, W, 4C)
     };
 
     explicit SwinBlockCore(std::size_t shift) : attn(shift) {}
@@ -74,18 +74,22 @@ struct SwinBlockCore {
 
     void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& c, Context& ctx) const
     {
+        // Each branch's output, before and after DropPath, lives for this call only: backward needs
+        // neither (DropPath keeps its mask; the projections' weight gradients read their inputs).
+        Workspace::Frame frame;
+        auto branch = frame.take<InShape, T>(x.batch()), dropped = frame.take<InShape, T>(x.batch());
         norm1.forward(x, c.n1, c.norm1, ctx);
-        attn.forward(c.n1, c.a, c.attn, ctx);
-        drop_path.forward(c.a, c.a_drop, c.drop1, ctx);
+        attn.forward(c.n1, branch, c.attn, ctx);
+        drop_path.forward(branch, dropped, c.drop1, ctx);
         c.h.resize(x.batch());
-        kernels::add(x.data(), c.a_drop.data(), c.h.data(), x.size());
+        kernels::add(x.data(), dropped.data(), c.h.data(), x.size());
         norm2.forward(c.h, c.n2, c.norm2, ctx);
         mlp.fc1.forward(c.n2, c.f1, c.fc1, ctx);
         mlp.act.forward(c.f1, c.g, c.act, ctx);
-        mlp.fc2.forward(c.g, c.f2, c.fc2, ctx);
-        drop_path.forward(c.f2, c.f2_drop, c.drop2, ctx);
+        mlp.fc2.forward(c.g, branch, c.fc2, ctx);
+        drop_path.forward(branch, dropped, c.drop2, ctx);
         y.resize(x.batch());
-        kernels::add(c.h.data(), c.f2_drop.data(), y.data(), x.size());
+        kernels::add(c.h.data(), dropped.data(), y.data(), x.size());
     }
 
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& y, const Tensor<out_shape, T>& dy,
@@ -94,16 +98,17 @@ struct SwinBlockCore {
         Workspace::Frame frame;  // the gradients inside the block live for this call only
         auto d_c = frame.take<InShape, T>(x.batch()), d_c2 = frame.take<InShape, T>(x.batch()), dh = frame.take<InShape, T>(x.batch());
         auto d_hidden = frame.take<Hidden, T>(x.batch()), d_hidden2 = frame.take<Hidden, T>(x.batch());
-        // MLP branch: dy flows to h directly and through the branch.
-        drop_path.backward(c.f2, c.f2_drop, dy, d_c, c.drop2, ctx);
-        mlp.fc2.backward(c.g, c.f2, d_c, d_hidden, c.fc2, ctx);
+        // MLP branch: dy flows to h directly and through the branch. DropPath and the Linears read
+        // no output, nor DropPath its input but for its batch: dy stands in for the tensors not kept.
+        drop_path.backward(dy, dy, dy, d_c, c.drop2, ctx);
+        mlp.fc2.backward(c.g, dy, d_c, d_hidden, c.fc2, ctx);
         mlp.act.backward(c.f1, c.g, d_hidden, d_hidden2, c.act, ctx);
         mlp.fc1.backward(c.n2, c.f1, d_hidden2, d_c2, c.fc1, ctx);
         norm2.backward(c.h, c.n2, d_c2, dh, c.norm2, ctx);
         kernels::add(dh.data(), dy.data(), dh.data(), x.size());
         // Attention branch.
-        drop_path.backward(c.a, c.a_drop, dh, d_c, c.drop1, ctx);
-        attn.backward(c.n1, c.a, d_c, d_c2, c.attn, ctx);
+        drop_path.backward(dh, dh, dh, d_c, c.drop1, ctx);
+        attn.backward(c.n1, dh, d_c, d_c2, c.attn, ctx);
         norm1.backward(x, c.n1, d_c2, dx, c.norm1, ctx);
         kernels::add(dx.data(), dh.data(), dx.data(), x.size());
         (void)y;
