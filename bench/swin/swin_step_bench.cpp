@@ -7,6 +7,9 @@
 // alone on the cached activations; "rest" is the residual adds and drop-path. One thread: thread
 // CPU time (fair on a loaded machine); more threads: wall time. PyTorch runs
 // bench/swin/swin_step_torch.py through /usr/bin/python3 in its fastest configuration here.
+// The attention and MLP columns also print their share of the FP32 FMA peak (bench::peak_gflops, on
+// the same clock), from their matrix-product FLOPs: per block of L tokens, C channels, N tokens a
+// window, forward MLP 16 L C^2, attention 8 L C^2 + 4 L N C; backward twice that.
 // Usage: swin_step_bench [threads] [runs]
 #include "bench.hpp"
 
@@ -72,6 +75,9 @@ struct Buckets {
     }
 };
 
+// Matrix-product FLOPs of each bucket ("enc0 attn f", ...), for the % of peak columns.
+static std::map<std::string, double> flops;
+
 // Sub-layers of every block of a stage, alone, forward ("f") and backward ("b") on the block's cached tensors.
 template <class Stage>
 void split_stage(Stage& stage, typename Stage::Cache& sc, const std::string& name, Buckets& bk, Context& ctx)
@@ -91,6 +97,15 @@ void split_stage(Stage& stage, typename Stage::Cache& sc, const std::string& nam
                 static thread_local Tensor<typename Blk::Hidden> th, dth;
                 static thread_local Tensor<typename Blk::in_shape> dy;  // an incoming gradient (its values do not change the time)
                 if (dy.batch() != c.h.batch()) dy.resize(c.h.batch()), dy.fill(1e-3f);
+                if (J == 0) {  // per stage: depth identical blocks
+                    constexpr double L = double(Blk::in_shape::dim(0) * Blk::in_shape::dim(1)), C = double(Blk::channels);
+                    constexpr double N = double(Blk::window * Blk::window), blocks = double(Stage::depth);
+                    const double B = double(c.h.batch());
+                    flops[name + " attn f"] = blocks * B * (8 * L * C * C + 4 * L * N * C);
+                    flops[name + " attn b"] = 2 * flops[name + " attn f"];
+                    flops[name + " mlp f"] = blocks * B * 16 * L * C * C;
+                    flops[name + " mlp b"] = 2 * flops[name + " mlp f"];
+                }
                 bk.time(name + " norm f", [&] { blk.norm1.forward(c.h, t, nc, ctx); blk.norm2.forward(c.h, t, nc, ctx); });
                 bk.time(name + " norm b", [&] { blk.norm1.backward(c.h, t, dy, dt, nc, ctx); blk.norm2.backward(c.h, t, dy, dt, nc, ctx); });
                 bk.time(name + " attn f", [&] { blk.attn.forward(c.n1, t, ac, ctx); });
@@ -208,7 +223,7 @@ struct Result {
 };
 
 template <class Net>
-Result run(const char* name, std::size_t batch, ThreadPool& pool, int runs)
+Result run(const char* name, std::size_t batch, ThreadPool& pool, int runs, double peak)
 {
     using Img = Tensor<Shape<64, 64, 3>>;
     auto net = std::make_unique<Net>();
@@ -270,8 +285,13 @@ Result run(const char* name, std::size_t batch, ThreadPool& pool, int runs)
     }
     std::printf("\n## %s, batch %zu: step %.1f ms (forward+loss %.1f, backward %.1f, AdamW %.1f); %.0f page faults per step\n", name,
                 batch, 1e3 * res.step, 1e3 * res.fwd, 1e3 * res.bwd, 1e3 * res.opt, double(faults) / runs);
-    std::printf("%-14s %8s %8s | %8s %8s %8s %8s (ms; stage split: forward / backward)\n", "component", "fwd", "bwd", "norm", "attn", "mlp",
-                "rest");
+    std::printf("%-14s %8s %8s | %8s %8s %8s %8s | %s (ms; stage split: forward / backward)\n", "component", "fwd", "bwd", "norm", "attn", "mlp",
+                "rest", "%pk attn f/b, mlp f/b");
+    double mm_flops = 0, mm_seconds = 0;
+    auto pct = [&](const std::string& k) {
+        mm_flops += flops.at(k), mm_seconds += bk.median(k);
+        return 100.0 * flops.at(k) / bk.median(k) * 1e-9 / peak;
+    };
     double total_f = 0, total_b = 0;
     for (const char* comp : {"embed", "enc0", "merge0", "enc1", "merge1", "enc2", "merge2", "enc3", "norm+token", "up0", "cat",
                              "dec1", "up1", "dec2", "up2", "dec3", "head"}) {
@@ -285,10 +305,15 @@ Result run(const char* name, std::size_t batch, ThreadPool& pool, int runs)
                          ab = bk.median(c + " attn b"), mf = bk.median(c + " mlp f"), mb = bk.median(c + " mlp b");
             std::printf(" | %4.1f/%4.1f %4.1f/%4.1f %4.1f/%4.1f %4.1f/%4.1f", 1e3 * nf, 1e3 * nb, 1e3 * af, 1e3 * ab, 1e3 * mf,
                         1e3 * mb, 1e3 * (f - nf - af - mf), 1e3 * (b - nb - ab - mb));
+            const double paf = pct(c + " attn f"), pab = pct(c + " attn b"), pmf = pct(c + " mlp f"), pmb = pct(c + " mlp b");
+            std::printf(" | %3.0f/%3.0f %3.0f/%3.0f", paf, pab, pmf, pmb);
         }
         std::printf("\n");
     }
     std::printf("%-14s %8.2f %8.2f\n", "sum", 1e3 * total_f, 1e3 * total_b);
+    std::printf("attention + MLP of every block: %.2f GFLOP in %.1f ms = %.1f GFLOP/s, %.0f %% of peak; the whole step at that FLOP count: %.0f %%\n",
+                mm_flops * 1e-9, 1e3 * mm_seconds, mm_flops / mm_seconds * 1e-9, 100.0 * mm_flops / mm_seconds * 1e-9 / peak,
+                100.0 * mm_flops / res.step * 1e-9 / peak);
     return res;
 }
 
@@ -300,10 +325,12 @@ int main(int argc, char** argv)
     use_cpu_clock = threads == 1;
     bench::print_machine("swin: training step of the Swin nets (CPU preset, 64x64, window 8, batch 8), float32");
     std::printf("# threads: %zu, median of %d runs, %s\n", threads, runs, use_cpu_clock ? "thread CPU time" : "wall time");
+    const double peak = bench::peak_gflops(unsigned(threads));
+    std::printf("# FP32 FMA peak, measured now: %.1f GFLOP/s on %zu thread(s) (bench::peak_gflops); %%pk = the share of it\n", peak, threads);
     ThreadPool pool(threads);
     std::vector<Result> rs;
-    rs.push_back(run<SwinUNetCpu<Shape<64, 64, 3>>>("unet-64x64-e32-w8-b8", 8, pool, runs));
-    rs.push_back(run<SwinEncoderDecoderCpu<Shape<64, 64, 3>>>("ed-64x64-e32-w8-b8", 8, pool, runs));
+    rs.push_back(run<SwinUNetCpu<Shape<64, 64, 3>>>("unet-64x64-e32-w8-b8", 8, pool, runs, peak));
+    rs.push_back(run<SwinEncoderDecoderCpu<Shape<64, 64, 3>>>("ed-64x64-e32-w8-b8", 8, pool, runs, peak));
 
     std::string script = __FILE__;
     script = script.substr(0, script.find_last_of('/') + 1) + "swin_step_torch.py";
