@@ -1,6 +1,6 @@
 // bench/train_step: one view-synthesis training step (batch 8: forward, Smooth L1, backward, AdamW,
 // zero_grad) and inference (batch 1 and 8), for the four nets at 64x64 and 128x384, CPU and paper
-// presets, parallax against the same nets in PyTorch 1.13 CPU (scripts/make_golden_nets.py's references).
+// presets, and 224x224 for the paper preset, parallax against the same nets in PyTorch 1.13 CPU (scripts/make_golden_nets.py's references).
 //
 // Every measurement runs in a fresh process (this program with --one, or train_step_torch.py) so each
 // reports its own peak RSS (getrusage) next to its RSS before the net was built. PyTorch runs twice: in
@@ -90,6 +90,17 @@ int measure_net(const std::string& net, const std::string& preset, std::size_t t
     return std::fprintf(stderr, "unknown net %s\n", k.c_str()), 2;
 }
 
+// 224x224 (the thesis's view-synthesis size) runs the paper preset only.
+template <class Image>
+int measure_paper(const std::string& net, std::size_t threads, int tr, int ir)
+{
+    if (net == "swin_unet") return measure<SwinUNetPaper<Image>>(threads, tr, ir);
+    if (net == "swin_ed") return measure<SwinEncoderDecoderPaper<Image>>(threads, tr, ir);
+    if (net == "cnn_unet") return measure<CnnUNetPaper<Image>>(threads, tr, ir);
+    if (net == "cnn_ed") return measure<CnnEncoderDecoderPaper<Image>>(threads, tr, ir);
+    return std::fprintf(stderr, "unknown net %s\n", net.c_str()), 2;
+}
+
 struct Times {
     double train = NAN, infer1 = NAN, infer8 = NAN, peak_mb = NAN, base_mb = NAN;
     double fwd8_gflop = NAN;  // PyTorch's side only: its profiler's count
@@ -121,7 +132,7 @@ std::string load_average()
 
 int main(int argc, char** argv)
 {
-    bench::help(argc, argv, "train_step_bench: one view-synthesis training step and inference for the four nets at 64x64 and 128x384, CPU and paper presets, parallax against PyTorch 1.13 CPU.\nusage: train_step_bench                     (1 and 2 threads, every net)\n       train_step_bench 1 64x64            (threads, and a filter on the row names)\n");
+    bench::help(argc, argv, "train_step_bench: one view-synthesis training step and inference for the four nets at 64x64 and 128x384, CPU and paper presets (and 224x224, paper preset), parallax against PyTorch 1.13 CPU.\nusage: train_step_bench                     (1 and 2 threads, every net)\n       train_step_bench 1 64x64            (threads, and a filter on the row names)\n");
     const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();  // popen runs sh: resolve now
     if (argc == 8 && std::string(argv[1]) == "--one") {
         const std::string res = argv[4];
@@ -129,6 +140,7 @@ int main(int argc, char** argv)
         const int tr = std::stoi(argv[6]), ir = std::stoi(argv[7]);
         if (res == "64x64") return measure_net<Shape<64, 64, 3>>(argv[2], argv[3], threads, tr, ir);
         if (res == "128x384") return measure_net<Shape<128, 384, 3>>(argv[2], argv[3], threads, tr, ir);
+        if (res == "224x224" && std::string(argv[3]) == "paper") return measure_paper<Shape<224, 224, 3>>(argv[2], threads, tr, ir);
         return 2;
     }
     std::vector<std::size_t> thread_counts{1, 2};
@@ -149,10 +161,13 @@ int main(int argc, char** argv)
     // The paper preset at 128x384 costs seconds per step: one timed run after the warm-up.
     std::vector<Config> configs;
     for (const char* preset : {"cpu", "paper"})
-        for (const char* res : {"64x64", "128x384"})
+        for (const char* res : {"64x64", "128x384", "224x224"})
             for (const char* net : {"swin_unet", "swin_ed", "cnn_unet", "cnn_ed"}) {
-                const bool big = std::string(res) == "128x384", paper = std::string(preset) == "paper";
-                const int window = int(big ? SwinUNetPaper<Shape<128, 384, 3>>::window : SwinUNetPaper<Shape<64, 64, 3>>::window);
+                const bool big = std::string(res) != "64x64", paper = std::string(preset) == "paper";
+                if (std::string(res) == "224x224" && !paper) continue;
+                const int window = int(std::string(res) == "224x224" ? SwinUNetPaper<Shape<224, 224, 3>>::window
+                                       : big                         ? SwinUNetPaper<Shape<128, 384, 3>>::window
+                                                                     : SwinUNetPaper<Shape<64, 64, 3>>::window);
                 configs.push_back({net, preset, res, window, big && paper ? 1 : big || paper ? 3 : 5, big && paper ? 2 : 5});
             }
     std::vector<double> peak(thread_counts.size());
@@ -169,7 +184,7 @@ int main(int argc, char** argv)
             if (!filter.empty() && name.find(filter) == std::string::npos) continue;
             std::ostringstream args;
             args << c.net << " " << c.preset << " ";
-            const std::string hw = std::string(c.res) == "64x64" ? "64 64" : "128 384";
+            const std::string hw = std::string(c.res) == "64x64" ? "64 64" : std::string(c.res) == "224x224" ? "224 224" : "128 384";
             const std::string runs = " " + std::to_string(threads) + " " + std::to_string(c.train_runs) + " " + std::to_string(c.infer_runs);
             const Times px = run_child(self + " --one " + args.str() + c.res + runs);
             const std::string torch = "/usr/bin/python3 " + script + " " + args.str() + hw + runs + " " + std::to_string(c.window);
