@@ -340,13 +340,25 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
     Rng init = Rng(cfg.seed).split(100);
     net->init(init);
     vision::ViewSynthesisTrainer trainer(*net, s.train, train.size(), cfg.seed, &pool);
-    if (fs::exists(result)) {  // done; a depth study of a run another study trained scores its kept weights
+    // A net trained left -> right only (no direction token) is also scored in the one direction it knows.
+    auto left_to_right_row = [&](const Net& n) {
+        vision::ViewSynthesisEvalOptions l2r;
+        l2r.train_mode = cfg.eval_train_mode;
+        l2r.left_to_right_only = true;
+        const auto m = vision::evaluate_view_synthesis(n, test, l2r, &pool, Rng(cfg.seed).split(200));
+        return to_json(Scores{m.psnr, m.ssim, m.images});
+    };
+    const bool one_direction = !s.train.bidirectional;
+    if (fs::exists(result)) {  // done; a later study (depth) or report (left -> right scores) uses its kept weights
         io::Json row = io::read_json(result);
-        if (cfg.study == "depth" && !row.contains("depth")) {
+        const bool want_depth = cfg.study == "depth" && !row.contains("depth");
+        const bool want_l2r = one_direction && !row.contains("test_left_to_right");
+        if (want_depth || want_l2r) {
             if (!fs::exists(ckpt))
-                throw io::Error("missing", ckpt.string(), "the depth study needs this finished run's weights; delete " + result.string() + " to train it again");
+                throw io::Error("missing", ckpt.string(), "scoring this finished run again needs its weights; delete " + result.string() + " to train it again");
             trainer.load(ckpt);
-            row["depth"] = depth_row(*net);
+            if (want_depth) row["depth"] = depth_row(*net);
+            if (want_l2r) row["test_left_to_right"] = left_to_right_row(*net);
             io::write_file_atomic(result, row.dump(1) + "\n");
         }
         return row;
@@ -415,6 +427,7 @@ io::Json run_setup(const StudyConfig& cfg, const Setup& s, const Dataset& d, Thr
                     {"test", to_json(Scores{m.psnr, m.ssim, m.images})}, {"curve", state["curve"]}, {"steps", trainer.step()},
                     {"epochs", cfg.epochs}, {"figure", figure}};
     if (cfg.study == "depth") row["depth"] = depth_row(*net);
+    if (one_direction) row["test_left_to_right"] = left_to_right_row(*net);
     row["timing"] = {{"train_seconds", state["seconds"]}, {"sessions", state["sessions"]}};
     io::write_file_atomic(result, row.dump(1) + "\n");
     // result.json marks the setup done; the final weights stay (git ignores them) for a later depth study.
@@ -536,6 +549,12 @@ std::string report_md(const StudyConfig& cfg, const io::Json& rep)
                 const std::string secs = r.contains("timing") ? std::to_string(int(r["timing"]["train_seconds"].get<double>())) : "";
                 std::snprintf(line, sizeof line, "| %s | not computed | %.3f | %.2f | %s | %s |\n", name.c_str(), t["ssim"].get<double>(),
                               t["psnr"].get<double>(), thesis.c_str(), secs.c_str());
+                if (r.contains("test_left_to_right")) {  // the same net, every pair predicted left -> right
+                    md += line;
+                    const auto& l = r["test_left_to_right"];
+                    std::snprintf(line, sizeof line, "| %s, scored left -> right only | not computed | %.3f | %.2f | | |\n", name.c_str(),
+                                  l["ssim"].get<double>(), l["psnr"].get<double>());
+                }
             }
             md += line;
         }
@@ -686,8 +705,10 @@ int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
                                 "errors over pixels with 0.001 < depth < 80 m on the whole frame (no crop, no median scaling), means over images."
                               : "") +
         (cfg.study == "augmentation" ? " 'all' trains with flip, colour jitter, data grafting and both directions; 'left_to_right' keeps the "
-                                       "direction token's layer but always feeds 0 (the thesis removed the layer); the thesis's rows are "
-                                       "KITTI LDI split numbers for Swin (U-Net)." : "");
+                                       "direction token's layer but always feeds 0 (the thesis removed the layer), so on the odd test pairs (right -> left, "
+                                       "token 1) it is asked for what it never learned: its row 'scored left -> right only' predicts every "
+                                       "test pair left -> right, the one direction it knows (the thesis does not say how it scored that row); "
+                                       "the thesis's rows are KITTI LDI split numbers for Swin (U-Net)." : "");
     fs::create_directories(cfg.out);
     io::write_file_atomic(fs::path(cfg.out) / (cfg.study + ".json"), rep.dump(1) + "\n");
     io::write_file_atomic(fs::path(cfg.out) / (cfg.study + ".md"), report_md(cfg, rep));

@@ -165,7 +165,7 @@ TEST_CASE("view synthesis trainer: a resumed run gives bit-identical numbers to 
     std::filesystem::remove(file);
 }
 
-TEST_CASE("view synthesis evaluation: direction k % 2, means of per-image PSNR and SSIM, every prediction reported")
+TEST_CASE("view synthesis evaluation: direction k % 2 (or left -> right only), means of per-image PSNR and SSIM, every prediction reported")
 {
     Rng init(5);
     Net net;
@@ -193,6 +193,26 @@ TEST_CASE("view synthesis evaluation: direction k % 2, means of per-image PSNR a
     CHECK(m.images == 5);
     CHECK(m.psnr == doctest::Approx(psnr).epsilon(1e-9));
     CHECK(m.ssim == doctest::Approx(ssim).epsilon(1e-9));
+
+    // A net trained in one direction is scored in that one: every pair left -> right.
+    auto l2r = eo;
+    l2r.left_to_right_only = true;
+    std::fill(dir.begin(), dir.end(), -1);
+    const auto ml = vision::evaluate_view_synthesis(net, test, l2r, &pool, Rng(1),
+                                                    [&](std::size_t k, int d, const auto&, const auto&, const auto&, std::size_t) { dir[k] = d; });
+    CHECK(dir == std::vector<int>{0, 0, 0, 0, 0});
+    double psnr_l = 0;
+    for (std::size_t k = 0; k < 5; ++k) {
+        Tensor<Img> l(1), r(1), pred;
+        std::copy_n(test.left.sample(k), Img::size, l.data());
+        std::copy_n(test.right.sample(k), Img::size, r.data());
+        Net::Cache c;
+        Context ctx{Mode::eval};
+        net.forward(l, 0.f, pred, c, ctx);
+        psnr_l += vision::psnr(vision::view_of(pred), vision::view_of(r)) / 5;
+    }
+    CHECK(ml.psnr == doctest::Approx(psnr_l).epsilon(1e-9));
+    CHECK(ml.psnr != doctest::Approx(m.psnr));
 
     eo.images = 3;
     eo.train_mode = true;  // batch statistics of one image: different numbers, same count

@@ -247,11 +247,12 @@ struct ViewSynthesisEvalOptions {
     std::size_t images = 0;   // first N pairs of the split; 0: all
     std::size_t batch = 8;    // inference mode only; train mode runs one image at a time, as the code
     bool train_mode = false;  // Decision 4: true reproduces the code's evaluation (batch statistics, DropPath on)
+    bool left_to_right_only = false;  // every pair left -> right, the one direction a net trained without the token knows
 
     template <class V>
     void fields(V& v)
     {
-        v("images", images), v("batch", batch), v("train_mode", train_mode);
+        v("images", images), v("batch", batch), v("train_mode", train_mode), v("left_to_right_only", left_to_right_only);
     }
 };
 
@@ -260,7 +261,8 @@ struct ViewSynthesisMetrics {
     double psnr = 0, ssim = 0;  // means over images, torchmetrics semantics (SPEC §3.1)
 };
 
-// Pair k is predicted in direction k % 2 (left -> right for even k), as main.py's validation alternates.
+// Pair k is predicted in direction k % 2 (left -> right for even k), as main.py's validation alternates
+// (or left -> right throughout with o.left_to_right_only).
 // `on_image(k, direction, input, target, prediction, b)` sees every prediction (sample b of the tensors),
 // e.g. to save a few as PNG. Train-mode evaluation updates BatchNorm running statistics, as the code's does.
 template <ViewSynthesisNet Net, class Loader, class OnImage>
@@ -275,7 +277,8 @@ ViewSynthesisMetrics evaluate_view_synthesis(const Net& net, const Loader& data,
     std::vector<double> psnr(n), ssim(n);
     for (int direction = 0; direction < 2; ++direction) {
         std::vector<std::size_t> ks;
-        for (std::size_t k = std::size_t(direction); k < n; k += 2) ks.push_back(k);
+        for (std::size_t k = 0; k < n; ++k)
+            if ((o.left_to_right_only ? 0 : int(k % 2)) == direction) ks.push_back(k);
         for (std::size_t first = 0; first < ks.size(); first += batch) {
             const std::span<const std::size_t> chunk(ks.data() + first, std::min(batch, ks.size() - first));
             data.load_batch(chunk, left, right, pool);
