@@ -98,8 +98,9 @@ struct SwinBlockCore {
         Workspace::Frame frame;  // the gradients inside the block live for this call only
         auto d_c = frame.take<InShape, T>(x.batch()), d_c2 = frame.take<InShape, T>(x.batch()), dh = frame.take<InShape, T>(x.batch());
         auto d_hidden = frame.take<Hidden, T>(x.batch()), d_hidden2 = frame.take<Hidden, T>(x.batch());
-        // MLP branch: dy flows to h directly and through the branch. DropPath and the Linears read
-        // no output, nor DropPath its input but for its batch: dy stands in for the tensors not kept.
+        // MLP branch: dy flows to h directly and through the branch. DropPath, the Linears and the
+        // attention read no output, and DropPath its input only for the batch size: dy (below, dh)
+        // stands in for the tensors the cache does not keep.
         drop_path.backward(dy, dy, dy, d_c, c.drop2, ctx);
         mlp.fc2.backward(c.g, dy, d_c, d_hidden, c.fc2, ctx);
         mlp.act.backward(c.f1, c.g, d_hidden, d_hidden2, c.act, ctx);
