@@ -80,7 +80,7 @@ struct Row {
     DepthErrorMean mean;
 };
 
-// The options; the hyphenated names are the ones the thesis scripts used. Empty strings: not given.
+// The options (on the command line a "-" in a key reads as "_": --num-disparities as the thesis scripts spelled it). Empty strings: not given.
 struct EvalConfig {
     std::string kitti, stereo;      // exactly one: a KITTI raw root or a parallax stereo folder
     std::string split;              // KITTI: "eigen" (default) or a split file; stereo folder: "test" (default)
@@ -95,8 +95,8 @@ struct EvalConfig {
     template <class V>
     void fields(V& v)
     {
-        v("kitti", kitti), v("stereo", stereo), v("split", split), v("limit", limit), v("num-disparities", num_disparities);
-        v("match-width", match_width), v("match-height", match_height), v("merge", merge), v("crop", crop);
+        v("kitti", kitti), v("stereo", stereo), v("split", split), v("limit", limit), v("num_disparities", num_disparities);
+        v("match_width", match_width), v("match_height", match_height), v("merge", merge), v("crop", crop);
         v("checkpoint", checkpoint), v("net", net), v("json", json), v("md", md), v("threads", threads);
     }
 };

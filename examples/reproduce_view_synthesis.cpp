@@ -28,6 +28,8 @@
 #include "parallax/nets/swin_unet.hpp"
 #include "parallax/vision/depth_eval.hpp"
 #include "parallax/vision/depth_metrics.hpp"
+#include "parallax/vision/kitti_raw.hpp"
+#include "parallax/vision/kitti_splits.hpp"
 #include "parallax/vision/stereo_loader.hpp"
 #include "parallax/vision/view_synthesis_trainer.hpp"
 #if PARALLAX_EXAMPLES_MPI
@@ -63,6 +65,10 @@ struct StudyConfig {
     std::size_t threads = 0;
     std::uint64_t seed = 1;
     int num_disparities = 32;  // depth study: SGM range at the working size
+    std::string kitti;         // depth study: a KITTI raw root for Table II's real-pair row (none: the report says "needs KITTI")
+    std::string kitti_split = "eigen";  // eigen, or a Monodepth2-style split file
+    std::size_t kitti_limit = 0;        // first N frames of the split (0: all)
+    int kitti_disparities = 64;         // SGM range on KITTI (eval_depth's default)
     bool eval_train_mode = false;  // Decision 4: true scores as the thesis code (batch statistics, DropPath on)
     vision::ViewSynthesisTrainOptions train;
     template <class V>
@@ -71,7 +77,8 @@ struct StudyConfig {
         v("study", study), v("data", data), v("indoor", indoor), v("nets", nets), v("net", net), v("preset", preset);
         v("resolution", resolution), v("out", out), v("pairs", pairs), v("epochs", epochs), v("warmup_epochs", warmup_epochs);
         v("time_budget", time_budget), v("curve_images", curve_images), v("figure_pairs", figure_pairs), v("threads", threads);
-        v("seed", seed), v("num_disparities", num_disparities), v("eval_train_mode", eval_train_mode), v("train", train);
+        v("seed", seed), v("num_disparities", num_disparities), v("kitti", kitti), v("kitti_split", kitti_split), v("kitti_limit", kitti_limit);
+        v("kitti_disparities", kitti_disparities), v("eval_train_mode", eval_train_mode), v("train", train);
     }
 };
 
@@ -560,6 +567,27 @@ std::string report_md(const StudyConfig& cfg, const io::Json& rep)
         }
         md += "\n";
     }
+    if (depth) {
+        const auto& k = rep["kitti"];
+        md += "## KITTI (Table II proper: real pairs, Eigen crop)\n\n";
+        if (k["status"] == "measured") {
+            const auto& e = k["real_right"];
+            std::snprintf(line, sizeof line,
+                          "| row | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | thesis: Abs Rel / RMSE / d<1.25 |\n"
+                          "|---|---|---|---|---|---|---|---|---|\n"
+                          "| real right view, %zu frames of split '%s', %d disparities | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %s |\n\n",
+                          k["frames"].get<std::size_t>(), k["split"].get<std::string>().c_str(), k["num_disparities"].get<int>(),
+                          e["abs_rel"].get<double>(), e["sq_rel"].get<double>(), e["rmse"].get<double>(), e["rmse_log"].get<double>(),
+                          e["a1"].get<double>(), e["a2"].get<double>(), e["a3"].get<double>(), k["thesis"].get<std::string>().c_str());
+            md += line;
+            md += "The nets above are 64x64 nets trained on rendered pairs and get no KITTI row; a net trained at the Eigen size is scored "
+                  "by `eval_depth --kitti DIR --checkpoint FILE`.\n\n";
+        } else {
+            md += "Needs KITTI: `--kitti=DIR` (a KITTI raw root holding the split's drives; `--kitti_split`, `--kitti_limit`) adds the "
+                  "real-pair row on the Eigen split (the thesis: 0.136 / 5.954 / 0.857). Its net rows need nets trained on KITTI at the "
+                  "Eigen size: `eval_depth --kitti DIR --checkpoint FILE`.\n\n";
+        }
+    }
     md += rep["notes"].get<std::string>() + "\n";
     // The curves as a figure and, for the reader who wants the numbers, as a list.
     md += "\n## Training curves (mean training loss per epoch; test PSNR on the first " + std::to_string(cfg.curve_images) + " test pairs)\n\n";
@@ -595,6 +623,29 @@ std::string thesis_text(const StudyConfig& cfg, const Setup& s, double baseline,
             if (s.net == r.key) std::snprintf(b, sizeof b, "%.3f / %.3f / %.3f", r.v[0], r.v[2], r.v[4]);
     if (cfg.study == "loss") std::snprintf(b, sizeof b, "not in the thesis text we have");
     return b;
+}
+
+// Table II proper, on KITTI: SGM on the real pairs of the split (Eigen crop, 1e-3 to 80 m, no median
+// scaling; the same library calls as eval_depth), the thesis's reference row. The nets of this study are
+// 64x64 nets trained on rendered pairs, so they get no KITTI row: a net trained at the Eigen size is
+// scored by eval_depth --checkpoint.
+io::Json kitti_section(const StudyConfig& cfg, ThreadPool* pool)
+{
+    if (cfg.kitti.empty()) return {{"status", "needs KITTI"}};
+    const vision::KittiRaw kitti(cfg.kitti, cfg.kitti_split == "eigen" ? vision::eigen_test_split() : vision::read_split_file(cfg.kitti_split));
+    const std::size_t n = cfg.kitti_limit ? std::min(cfg.kitti_limit, kitti.size()) : kitti.size();
+    vision::StereoDepthOptions o;
+    o.sgm.num_disparities = cfg.kitti_disparities;
+    vision::StereoDepth sd(o);
+    const vision::DepthEvalOptions eval;
+    vision::DepthErrorMean mean;
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto s = kitti.load(i);
+        const auto z = sd.depth(s.left.view(), s.right.view(), s.fx, s.baseline, s.depth.width(), s.depth.height(), pool);
+        mean.add(vision::depth_errors(s.depth.view(), z.view(), eval));
+    }
+    return {{"status", "measured"}, {"root", cfg.kitti}, {"split", cfg.kitti_split}, {"frames", n}, {"num_disparities", cfg.kitti_disparities},
+            {"real_right", to_json(mean.mean())}, {"thesis", "0.136 / 5.954 / 0.857"}};
 }
 
 // world: mpirun's ranks, or null for one process.
@@ -680,6 +731,7 @@ int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
                   cfg.preset.c_str(), cfg.resolution.c_str(), data[0].n_train, data[0].n_test, cfg.epochs, cfg.warmup_epochs, cfg.train.batch,
                   (unsigned long long)cfg.seed, machine().c_str(), pool.size());
     rep["scale"] = scale;
+    if (cfg.study == "depth") rep["kitti"] = kitti_section(cfg, &pool);
     std::vector<io::Series> curves;
     for (const auto& ds : rep["datasets"])
         for (const auto& r : ds["rows"])

@@ -3,7 +3,8 @@
 # single training step (the program always takes one step per session) and re-run with the same --out
 # until it finishes must write the same report (every row, curve point and reference row; timings
 # aside) as a run that never stopped; a setup finished in an earlier session is reported even when
-# an earlier setup of the study stops on the budget. Registered with ctest; about 10 s on 2 cores.
+# an earlier setup of the study stops on the budget; the depth study's KITTI row is eval_depth's.
+# Registered with ctest; about 15 s on 2 cores.
 #   scripts/check_reproduce_view_synthesis_resume.sh BUILD_DIR
 set -eu
 bin="$1/examples/reproduce_view_synthesis"
@@ -32,6 +33,15 @@ cp -r "$tmp/one" "$tmp/late" && rm -r "$tmp/late/runs/cnn_ed_"*
 rc=0
 "$bin" $two --out="$tmp/late" --time-budget=1e-9 >"$tmp/session.log" || rc=$?
 [ "$rc" -eq 3 ] || { cat "$tmp/session.log"; echo "the stopped study exited $rc, not 3"; exit 1; }
+# The depth study's KITTI row (tests/data/kitti_tiny, two frames) is eval_depth's real-pair row; without
+# --kitti the report says what it needs.
+kitti="$(dirname "$0")/../tests/data/kitti_tiny"
+printf '2011_09_26/2011_09_26_drive_0001_sync 0 l\n2011_09_26/2011_09_26_drive_0001_sync 5 l\n' > "$tmp/split.txt"
+depth="--study=depth --data=$tmp/data --nets=[\"cnn_ed\"] --pairs=[24,8] --epochs=1 --warmup_epochs=1 --threads=1 --curve_images=4 --figure_pairs=2"
+"$bin" $depth --out="$tmp/depth" >/dev/null
+grep -q "Needs KITTI" "$tmp/depth/depth.md" || { echo "the depth report without --kitti does not say it needs KITTI"; exit 1; }
+"$bin" $depth --out="$tmp/depth" --kitti="$kitti" --kitti_split="$tmp/split.txt" --kitti_disparities=8 >/dev/null
+"$1/examples/eval_depth" --kitti "$kitti" --split "$tmp/split.txt" --num-disparities 8 --threads 1 --json "$tmp/eval_depth.json" >/dev/null
 if command -v mpirun >/dev/null 2>&1 && ldd "$bin" | grep -q libmpi; then
     OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 1 "$bin" $two --out="$tmp/mpi" \
         : -np 1 "$bin" $two --out="$tmp/mpi_rank1" >/dev/null
@@ -52,6 +62,12 @@ if a != b or not a["finished"]:
     sys.exit(1)
 print("resume exact")
 d = os.path.dirname(os.path.dirname(sys.argv[1]))
+k = json.load(open(f"{d}/depth/depth.json"))["kitti"]
+e = json.load(open(f"{d}/eval_depth.json"))["rows"][0]
+if k["status"] != "measured" or k["frames"] != 2 or any(k["real_right"][m] != e[m] for m in ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3")):
+    print("THE DEPTH STUDY'S KITTI ROW IS NOT EVAL_DEPTH'S", k, e)
+    sys.exit(1)
+print(f"depth study: KITTI real-pair row = eval_depth's (abs rel {e['abs_rel']:.3f} on the 2-frame fixture)")
 one, late = (json.load(open(f"{d}/{n}/architectures.json")) for n in ("one", "late"))
 late_rows = {r["net"]: r for r in late["datasets"][0]["rows"] if "net" in r}
 one_swin = [r for r in one["datasets"][0]["rows"] if r.get("net") == "swin_ed"][0]
