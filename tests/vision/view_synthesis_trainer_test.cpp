@@ -178,17 +178,21 @@ TEST_CASE("view synthesis evaluation: direction k % 2 (or left -> right only), m
     const auto m = vision::evaluate_view_synthesis(net, test, eo, &pool, Rng(1),
                                                    [&](std::size_t k, int d, const auto&, const auto&, const auto&, std::size_t) { dir[k] = d; });
     CHECK(dir == std::vector<int>{0, 1, 0, 1, 0});
-    double psnr = 0, ssim = 0;
-    for (std::size_t k = 0; k < 5; ++k) {
+    // Pair k alone through the net in direction d: (PSNR, SSIM) against its target.
+    auto one = [&](std::size_t k, int d) {
         Tensor<Img> l(1), r(1), pred;
         std::copy_n(test.left.sample(k), Img::size, l.data());
         std::copy_n(test.right.sample(k), Img::size, r.data());
         Net::Cache c;
         Context ctx{Mode::eval};
-        const int d = int(k % 2);
         net.forward(d == 0 ? l : r, float(d), pred, c, ctx);
-        psnr += vision::psnr(vision::view_of(pred), vision::view_of(d == 0 ? r : l)) / 5;
-        ssim += vision::ssim(vision::view_of(pred), vision::view_of(d == 0 ? r : l)) / 5;
+        const auto& target = d == 0 ? r : l;
+        return std::pair{vision::psnr(vision::view_of(pred), vision::view_of(target)), vision::ssim(vision::view_of(pred), vision::view_of(target))};
+    };
+    double psnr = 0, ssim = 0;
+    for (std::size_t k = 0; k < 5; ++k) {
+        const auto [p, q] = one(k, int(k % 2));
+        psnr += p / 5, ssim += q / 5;
     }
     CHECK(m.images == 5);
     CHECK(m.psnr == doctest::Approx(psnr).epsilon(1e-9));
@@ -202,15 +206,7 @@ TEST_CASE("view synthesis evaluation: direction k % 2 (or left -> right only), m
                                                     [&](std::size_t k, int d, const auto&, const auto&, const auto&, std::size_t) { dir[k] = d; });
     CHECK(dir == std::vector<int>{0, 0, 0, 0, 0});
     double psnr_l = 0;
-    for (std::size_t k = 0; k < 5; ++k) {
-        Tensor<Img> l(1), r(1), pred;
-        std::copy_n(test.left.sample(k), Img::size, l.data());
-        std::copy_n(test.right.sample(k), Img::size, r.data());
-        Net::Cache c;
-        Context ctx{Mode::eval};
-        net.forward(l, 0.f, pred, c, ctx);
-        psnr_l += vision::psnr(vision::view_of(pred), vision::view_of(r)) / 5;
-    }
+    for (std::size_t k = 0; k < 5; ++k) psnr_l += one(k, 0).first / 5;
     CHECK(ml.psnr == doctest::Approx(psnr_l).epsilon(1e-9));
     CHECK(ml.psnr != doctest::Approx(m.psnr));
 
