@@ -679,6 +679,9 @@ int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
 #if PARALLAX_EXAMPLES_MPI
     if (world) rank = world->rank(), ranks = world->size();
 #endif
+    // The KITTI row needs no net: scored before any training, so a wrong --kitti or --kitti_split fails
+    // at once instead of after hours of it (rank 0 writes the report).
+    const io::Json kitti = cfg.study == "depth" && rank == 0 ? kitti_section(cfg, &pool) : io::Json();
     std::map<std::string, io::Json> trained;  // setup key -> its row (null: not finished)
     bool mine_finished = true;
     for (std::size_t i = 0; i < setups.size(); ++i) {
@@ -731,7 +734,7 @@ int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
                   cfg.preset.c_str(), cfg.resolution.c_str(), data[0].n_train, data[0].n_test, cfg.epochs, cfg.warmup_epochs, cfg.train.batch,
                   (unsigned long long)cfg.seed, machine().c_str(), pool.size());
     rep["scale"] = scale;
-    if (cfg.study == "depth") rep["kitti"] = kitti_section(cfg, &pool);
+    if (cfg.study == "depth") rep["kitti"] = kitti;
     std::vector<io::Series> curves;
     for (const auto& ds : rep["datasets"])
         for (const auto& r : ds["rows"])

@@ -36,6 +36,11 @@ expect_refusal d1 make_stereo_dataset --pairs_per_scene=0
 expect_refusal d2 make_stereo_dataset --baselines=[]
 expect_refusal f1 fly --frame_every=0
 expect_refusal r1 render_scene --size=0
+# The depth study reads --kitti before it trains anything (a wrong root used to fail after the training).
+if [[ -x "$bin/make_stereo_dataset" ]]; then
+    "$bin/make_stereo_dataset" --size=64 --train=4 --test=2 --baselines=[0.5] --threads=1 --out="$tmp/data" >/dev/null 2>&1
+    expect_refusal s1 reproduce_view_synthesis --study=depth --data="$tmp/data" --kitti="$tmp/no_kitti"
+fi
 
 # A checkpoint the config cannot resume: the run fails, and config.json and stereo.png stay as they were.
 if [[ -x "$bin/pipeline" ]]; then
