@@ -71,6 +71,15 @@ struct TensorRef {
     std::size_t bytes = 0;
 };
 
+namespace detail {
+// Out of line: the visitor below is instantiated once per tensor type of the net, and only this call is in it.
+inline void add_ref(std::vector<TensorRef>& out, std::string_view name, std::uint8_t dtype, const std::size_t* dims, std::size_t rank,
+                    void* data, std::size_t bytes)
+{
+    out.push_back({std::string(name), dtype, std::vector<std::uint64_t>(dims, dims + rank), static_cast<std::byte*>(data), bytes});
+}
+}  // namespace detail
+
 // Every parameter, then every buffer (names of buffers are unique by construction).
 template <ParameterHolder L>
 std::vector<TensorRef> state_refs(L& layer)
@@ -80,8 +89,7 @@ std::vector<TensorRef> state_refs(L& layer)
         auto& t = detail::tensor_of(x);
         using Tn = std::remove_cvref_t<decltype(t)>;
         using T = typename Tn::value_type;
-        out.push_back({std::string(name), dtype_code<T>(), std::vector<std::uint64_t>(Tn::shape::dims.begin(), Tn::shape::dims.end()),
-                       reinterpret_cast<std::byte*>(t.data()), t.size() * sizeof(T)});
+        detail::add_ref(out, name, dtype_code<T>(), Tn::shape::dims.data(), Tn::shape::rank, t.data(), t.size() * sizeof(T));
     };
     layer.visit_parameters(add);
     parallax::visit_buffers(layer, add);

@@ -10,6 +10,7 @@
 
 #include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
+#include "parallax/layers/detail/patch_shuffle.hpp"
 #include "parallax/layers/layer_norm.hpp"
 #include "parallax/layers/linear.hpp"
 
@@ -47,15 +48,7 @@ struct PatchExpandLayer {
     template <bool ToOutput>
     static void rearrange(const T* from, T* to) noexcept
     {
-        for (std::size_t h = 0; h < height; ++h)
-            for (std::size_t w = 0; w < width; ++w)
-                for (std::size_t p1 = 0; p1 < Scale; ++p1)
-                    for (std::size_t p2 = 0; p2 < Scale; ++p2) {
-                        const std::size_t e = ((h * width + w) * Scale * Scale + p1 * Scale + p2) * OutChannels;
-                        const std::size_t o = ((h * Scale + p1) * width * Scale + w * Scale + p2) * OutChannels;
-                        if constexpr (ToOutput) std::copy_n(from + e, OutChannels, to + o);
-                        else std::copy_n(from + o, OutChannels, to + e);
-                    }
+        detail::patch_shuffle(from, to, height, width, Scale, OutChannels, false, !ToOutput);
     }
 
     void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& c, Context& ctx) const

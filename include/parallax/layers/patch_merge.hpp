@@ -8,6 +8,7 @@
 
 #include "parallax/core/workspace.hpp"
 #include "parallax/layers/concepts.hpp"
+#include "parallax/layers/detail/patch_shuffle.hpp"
 #include "parallax/layers/layer_norm.hpp"
 #include "parallax/layers/linear.hpp"
 
@@ -42,22 +43,8 @@ struct PatchMergeLayer {
     }
 
     // Merged pixel (i, j), slot q in [x0, x1, x2, x3] comes from input pixel (2i + q % 2, 2j + q / 2).
-    static void gather(const T* x, T* m) noexcept
-    {
-        for (std::size_t i = 0; i < height; ++i)
-            for (std::size_t j = 0; j < width; ++j)
-                for (std::size_t q = 0; q < 4; ++q)
-                    std::copy_n(x + ((2 * i + q % 2) * InShape::dim(1) + 2 * j + q / 2) * channels, channels,
-                                m + ((i * width + j) * 4 + q) * channels);
-    }
-    static void scatter(const T* m, T* x) noexcept
-    {
-        for (std::size_t i = 0; i < height; ++i)
-            for (std::size_t j = 0; j < width; ++j)
-                for (std::size_t q = 0; q < 4; ++q)
-                    std::copy_n(m + ((i * width + j) * 4 + q) * channels, channels,
-                                x + ((2 * i + q % 2) * InShape::dim(1) + 2 * j + q / 2) * channels);
-    }
+    static void gather(const T* x, T* m) noexcept { detail::patch_shuffle(x, m, height, width, 2, channels, true, true); }
+    static void scatter(const T* m, T* x) noexcept { detail::patch_shuffle(m, x, height, width, 2, channels, true, false); }
 
     void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& c, Context& ctx) const
     {

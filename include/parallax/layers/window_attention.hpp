@@ -35,6 +35,23 @@ constexpr std::size_t clamped_shift(std::size_t h, std::size_t w, std::size_t wi
     return std::min(h, w) <= window ? 0 : shift;
 }
 
+// A (height, width) map cut into window x window windows after a cyclic shift by `shift` (torch.roll
+// by -shift): window w's token n -> its index in the unshifted map, and the region label (0..8) of
+// its position on the shifted canvas. Out of line, its sizes at run time: one compiled copy for
+// every stage (as template constants, each stage's loops were unrolled apart).
+PARALLAX_NOINLINE inline void window_tables(std::size_t height, std::size_t width, std::size_t window, std::size_t shift,
+                                             std::uint32_t* window_token, std::uint8_t* region) noexcept
+{
+    auto band = [&](std::size_t x, std::size_t extent) -> std::uint8_t { return x < extent - window ? 0 : (x < extent - shift ? 1 : 2); };
+    const std::size_t per_row = width / window, window_tokens = window * window;
+    for (std::size_t w = 0; w < height * width / window_tokens; ++w)
+        for (std::size_t n = 0; n < window_tokens; ++n) {
+            const std::size_t r = (w / per_row) * window + n / window, c = (w % per_row) * window + n % window;
+            window_token[w * window_tokens + n] = std::uint32_t(((r + shift) % height) * width + (c + shift) % width);
+            region[w * window_tokens + n] = std::uint8_t(band(r, height) * 3 + band(c, width));
+        }
+}
+
 // WindowAttention but its shift: the shift only changes which tokens a window holds and its masks
 // (tables built by the constructor), so a stage's plain and shifted blocks, which alternate, run
 // one compiled copy of the code instead of one per shift (half of its compile time).
@@ -95,14 +112,7 @@ struct WindowAttentionCore {
     explicit WindowAttentionCore(std::size_t shift) : shift_(shift)
     {
         PARALLAX_ASSERT(shift < window, "parallax::WindowAttention: the shift must be smaller than the window");
-        auto band = [&](std::size_t x, std::size_t extent) -> std::uint8_t { return x < extent - window ? 0 : (x < extent - shift ? 1 : 2); };
-        for (std::size_t w = 0; w < windows; ++w)
-            for (std::size_t n = 0; n < window_tokens; ++n) {
-                const std::size_t r = (w / (width / window)) * window + n / window;
-                const std::size_t c = (w % (width / window)) * window + n % window;
-                window_token[w * window_tokens + n] = std::uint32_t(((r + shift) % height) * width + (c + shift) % width);
-                region[w * window_tokens + n] = std::uint8_t(band(r, height) * 3 + band(c, width));
-            }
+        window_tables(height, width, window, shift, window_token.data(), region.data());
     }
 
     // timm: Linear weights trunc_normal(std 0.02) with bias 0, bias table trunc_normal(0.02), truncation at +-2 (absolute).
