@@ -12,6 +12,7 @@
 #pragma once
 
 #include "parallax/autodiff/param.hpp"
+#include "parallax/config.hpp"
 #include "parallax/core/context.hpp"
 #include "parallax/core/random.hpp"
 #include "parallax/core/shape.hpp"
@@ -59,8 +60,9 @@ void visit_buffers(L& layer, F&& f)
     if constexpr (requires { layer.visit_buffers(f); }) layer.visit_buffers(f);
 }
 
-// "a" + "b" -> "a.b", the PyTorch state_dict convention; an empty prefix adds nothing.
-inline std::string join_name(std::string_view prefix, std::string_view name)
+// "a" + "b" -> "a.b", the PyTorch state_dict convention; an empty prefix adds nothing. Out of line:
+// every visitor of every parameter calls it (inlined, it was copied into each).
+PARALLAX_NOINLINE inline std::string join_name(std::string_view prefix, std::string_view name)
 {
     std::string s;
     s.reserve(prefix.size() + name.size() + 1);

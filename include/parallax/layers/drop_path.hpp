@@ -19,6 +19,33 @@
 
 namespace parallax {
 
+namespace detail {
+// DropPath's passes over `batch` samples of n values, out of line with n at run time (one compiled copy
+// for every shape). Forward draws sample b's mask from call.split(first + b): y = x / keep * mask.
+template <class T>
+PARALLAX_NOINLINE void drop_path_forward(const T* x, T* y, T* mask, std::size_t batch, std::size_t n, T keep, const Rng& call,
+                                         std::uint64_t first, ThreadPool* pool)
+{
+    parallel_for(pool, batch, [&](std::size_t b0, std::size_t b1) {
+        for (std::size_t b = b0; b < b1; ++b) {
+            Rng r = call.split(first + b);
+            const T m = std::floor(keep + T(r.uniform()));
+            mask[b] = m;
+            for (std::size_t i = 0; i < n; ++i) y[b * n + i] = x[b * n + i] / keep * m;
+        }
+    });
+}
+// dx = dy * mask / keep, per sample.
+template <class T>
+PARALLAX_NOINLINE void drop_path_backward(const T* dy, T* dx, const T* mask, std::size_t batch, std::size_t n, T keep, ThreadPool* pool)
+{
+    parallel_for(pool, batch, [&](std::size_t b0, std::size_t b1) {
+        for (std::size_t b = b0; b < b1; ++b)
+            for (std::size_t i = 0; i < n; ++i) dx[b * n + i] = dy[b * n + i] * mask[b] / keep;
+    });
+}
+}  // namespace detail
+
 template <ShapeType InShape, class T = float>
 struct DropPathLayer {
     using in_shape = InShape;
@@ -40,21 +67,9 @@ struct DropPathLayer {
         const std::optional<Rng> noise = detail::noise_or_copy(x, y, rate, ctx);
         cache.active = noise.has_value();
         if (!noise) return;
-        const Rng call = *noise;
-        const std::uint64_t first = ctx.first_sample;
         cache.keep = T(1) - T(rate);
         cache.mask.resize(x.batch());
-        const T keep = cache.keep;
-        parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
-            for (std::size_t b = b0; b < b1; ++b) {
-                Rng r = call.split(first + b);
-                const T m = std::floor(keep + T(r.uniform()));
-                cache.mask[b] = m;
-                const T* xs = x.sample(b);
-                T* ys = y.sample(b);
-                for (std::size_t i = 0; i < InShape::size; ++i) ys[i] = xs[i] / keep * m;
-            }
-        });
+        detail::drop_path_forward(x.data(), y.data(), cache.mask.data(), x.batch(), InShape::size, cache.keep, *noise, ctx.first_sample, ctx.pool);
     }
 
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
@@ -66,15 +81,7 @@ struct DropPathLayer {
             return;
         }
         PARALLAX_ASSERT(cache.mask.batch() == x.batch(), "parallax::DropPath: backward needs the cache of a forward on the same batch");
-        const T keep = cache.keep;
-        parallel_for(ctx.pool, x.batch(), [&](std::size_t b0, std::size_t b1) {
-            for (std::size_t b = b0; b < b1; ++b) {
-                const T m = cache.mask[b];
-                const T* g = dy.sample(b);
-                T* d = dx.sample(b);
-                for (std::size_t i = 0; i < InShape::size; ++i) d[i] = g[i] * m / keep;
-            }
-        });
+        detail::drop_path_backward(dy.data(), dx.data(), cache.mask.data(), x.batch(), InShape::size, cache.keep, ctx.pool);
     }
 
     template <class F>

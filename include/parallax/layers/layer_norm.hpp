@@ -17,6 +17,42 @@
 
 namespace parallax {
 
+namespace detail {
+// The passes of every LayerNorm, out of line with their sizes at run time (one compiled copy for
+// every shape). Rows (rows, n) of x in blocks of `grain` rows; mean and rstd per row.
+template <class T>
+PARALLAX_NOINLINE void layer_norm_forward(const T* x, const T* w, const T* b, T* y, T* mean, T* rstd, std::size_t rows, std::size_t n,
+                                          std::size_t grain, T eps, ThreadPool* pool)
+{
+    kernels::for_blocks(pool, rows, grain, [&](std::size_t r0, std::size_t r1) {
+        for (std::size_t r = r0; r < r1; ++r) {
+            const auto st = kernels::layer_norm_row_forward(x + r * n, w, b, y + r * n, n, eps);
+            mean[r] = st.mean;
+            rstd[r] = st.rstd;
+        }
+    });
+}
+// dx; dw and db += the sums over rows, per chunk of rows into `partial` (chunks, 2, n), then in chunk
+// order, so any thread count gives the same bits.
+template <class T>
+PARALLAX_NOINLINE void layer_norm_backward(const T* x, const T* dy, const T* w, const T* mean, const T* rstd, T* dx, T* dw, T* db,
+                                           std::vector<T>& partial, std::size_t rows, std::size_t n, std::size_t grain, ThreadPool* pool)
+{
+    const std::size_t chunks = kernels::chunk_count(pool, rows, grain);
+    partial.assign(chunks * 2 * n, T(0));
+    kernels::for_chunks(pool, rows, chunks, [&](std::size_t c, std::size_t r0, std::size_t r1) {
+        T* pw = partial.data() + c * 2 * n;
+        for (std::size_t r = r0; r < r1; ++r)
+            kernels::layer_norm_row_backward(x + r * n, dy + r * n, w, kernels::RowStats<T>{mean[r], rstd[r]}, dx + r * n, pw, pw + n, n);
+    });
+    for (std::size_t c = 0; c < chunks; ++c) {
+        const T* pw = partial.data() + c * 2 * n;
+        kernels::add(dw, pw, dw, n);
+        kernels::add(db, pw + n, db, n);
+    }
+}
+}  // namespace detail
+
 template <ShapeType InShape, class T = float>
 struct LayerNormLayer {
     using in_shape = InShape;
@@ -46,18 +82,11 @@ struct LayerNormLayer {
 
     void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache& cache, Context& ctx) const
     {
-        const std::size_t rows = x.batch() * rows_per_sample;
         y.resize(x.batch());
         cache.mean.resize(x.batch());
         cache.rstd.resize(x.batch());
-        kernels::for_blocks(ctx.pool, rows, grain_rows, [&](std::size_t r0, std::size_t r1) {
-            for (std::size_t r = r0; r < r1; ++r) {
-                const auto st = kernels::layer_norm_row_forward(x.data() + r * features, weight.data(), bias.data(),
-                                                                y.data() + r * features, features, eps);
-                cache.mean[r] = st.mean;
-                cache.rstd[r] = st.rstd;
-            }
-        });
+        detail::layer_norm_forward(x.data(), weight.data(), bias.data(), y.data(), cache.mean.data(), cache.rstd.data(),
+                                   x.batch() * rows_per_sample, features, grain_rows, eps, ctx.pool);
     }
 
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
@@ -65,23 +94,9 @@ struct LayerNormLayer {
     {
         PARALLAX_ASSERT(cache.mean.batch() == x.batch(),
                         "parallax::LayerNorm: backward needs the cache of a forward on the same batch");
-        const std::size_t rows = x.batch() * rows_per_sample;
         dx.resize(x.batch());
-        const std::size_t chunks = kernels::chunk_count(ctx.pool, rows, grain_rows);
-        cache.partial.assign(chunks * 2 * features, T(0));
-        kernels::for_chunks(ctx.pool, rows, chunks, [&](std::size_t c, std::size_t r0, std::size_t r1) {
-            T* dw = cache.partial.data() + c * 2 * features;
-            T* db = dw + features;
-            for (std::size_t r = r0; r < r1; ++r)
-                kernels::layer_norm_row_backward(x.data() + r * features, dy.data() + r * features, weight.data(),
-                                                 kernels::RowStats<T>{cache.mean[r], cache.rstd[r]},
-                                                 dx.data() + r * features, dw, db, features);
-        });
-        for (std::size_t c = 0; c < chunks; ++c) {
-            const T* dw = cache.partial.data() + c * 2 * features;
-            kernels::add(weight.grad.data(), dw, weight.grad.data(), features);
-            kernels::add(bias.grad.data(), dw + features, bias.grad.data(), features);
-        }
+        detail::layer_norm_backward(x.data(), dy.data(), weight.data(), cache.mean.data(), cache.rstd.data(), dx.data(), weight.grad.data(),
+                                    bias.grad.data(), cache.partial, x.batch() * rows_per_sample, features, grain_rows, ctx.pool);
     }
 
     template <class F>

@@ -15,6 +15,33 @@
 
 namespace parallax {
 
+namespace detail {
+// The passes of every Linear, out of line with their sizes at run time: each layer shape is then one
+// call, not its own copy of the bias loops (the GEMM is shared already).
+// y (rows, out) = x (rows, in) W^T + b; b may be null.
+template <class T>
+PARALLAX_NOINLINE void linear_forward(const T* x, const T* w, const T* b, T* y, std::size_t rows, std::size_t in, std::size_t out,
+                                      ThreadPool* pool)
+{
+    if (b)
+        for (std::size_t r = 0; r < rows; ++r) std::copy_n(b, out, y + r * out);
+    gemm(Trans::no, Trans::yes, rows, out, in, T(1), x, in, w, in, b ? T(1) : T(0), y, out, pool);
+}
+// dx = dy W; dW += dy^T x; db += the column sums of dy (db may be null).
+template <class T>
+PARALLAX_NOINLINE void linear_backward(const T* x, const T* w, const T* dy, T* dx, T* dw, T* db, std::size_t rows, std::size_t in,
+                                       std::size_t out, ThreadPool* pool)
+{
+    gemm(Trans::no, Trans::no, rows, in, out, T(1), dy, out, w, in, T(0), dx, in, pool);
+    gemm(Trans::yes, Trans::no, out, in, rows, T(1), dy, out, x, in, T(1), dw, in, pool);
+    if (db)
+        for (std::size_t r = 0; r < rows; ++r) {
+            const T* g = dy + r * out;
+            for (std::size_t o = 0; o < out; ++o) db[o] += g[o];
+        }
+}
+}  // namespace detail
+
 template <ShapeType InShape, std::size_t OutFeatures, bool HasBias = true, class T = float>
 struct LinearLayer {
     static_assert(OutFeatures > 0, "parallax::Linear: the number of output features must be > 0");
@@ -42,30 +69,16 @@ struct LinearLayer {
     void forward(const Tensor<in_shape, T>& x, Tensor<out_shape, T>& y, Cache&, Context& ctx) const
     {
         y.resize(x.batch());
-        const std::size_t rows = x.batch() * rows_per_sample;
-        if constexpr (HasBias) {
-            for (std::size_t r = 0; r < rows; ++r) std::copy_n(bias.data(), OutFeatures, y.data() + r * OutFeatures);
-        }
-        gemm(Trans::no, Trans::yes, rows, OutFeatures, in_features, T(1), x.data(), in_features, weight.data(),
-             in_features, HasBias ? T(1) : T(0), y.data(), OutFeatures, ctx.pool);
+        detail::linear_forward(x.data(), weight.data(), HasBias ? bias.data() : nullptr, y.data(), x.batch() * rows_per_sample,
+                               in_features, OutFeatures, ctx.pool);
     }
 
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache&, Context& ctx)
     {
-        const std::size_t rows = x.batch() * rows_per_sample;
         dx.resize(x.batch());
-        gemm(Trans::no, Trans::no, rows, in_features, OutFeatures, T(1), dy.data(), OutFeatures, weight.data(),
-             in_features, T(0), dx.data(), in_features, ctx.pool);
-        gemm(Trans::yes, Trans::no, OutFeatures, in_features, rows, T(1), dy.data(), OutFeatures, x.data(),
-             in_features, T(1), weight.grad.data(), in_features, ctx.pool);
-        if constexpr (HasBias) {
-            T* db = bias.grad.data();
-            for (std::size_t r = 0; r < rows; ++r) {
-                const T* g = dy.data() + r * OutFeatures;
-                for (std::size_t o = 0; o < OutFeatures; ++o) db[o] += g[o];
-            }
-        }
+        detail::linear_backward(x.data(), weight.data(), dy.data(), dx.data(), weight.grad.data(), HasBias ? bias.grad.data() : nullptr,
+                                x.batch() * rows_per_sample, in_features, OutFeatures, ctx.pool);
     }
 
     template <class F>

@@ -52,6 +52,37 @@ PARALLAX_NOINLINE inline void window_tables(std::size_t height, std::size_t widt
         }
 }
 
+// The additive term of every (mask class, head) score tile: table[bias_index[i n + j] heads + h], -100
+// where query i and key j lie in different regions (labels[class], when masked), -inf on the padding
+// columns j >= n of rows np long. Out of line with its sizes at run time, as window_bias_grad: once per
+// call, not per window.
+template <class T>
+PARALLAX_NOINLINE void window_bias(T* out, const T* table, const std::uint16_t* bias_index, const std::uint8_t* const* labels,
+                                   std::size_t classes, std::size_t heads, std::size_t n, std::size_t np, bool masked) noexcept
+{
+    for (std::size_t cls = 0; cls < classes; ++cls) {
+        const std::uint8_t* lab = labels[cls];
+        for (std::size_t h = 0; h < heads; ++h)
+            for (std::size_t i = 0; i < n; ++i, out += np)
+                for (std::size_t j = 0; j < np; ++j) {
+                    if (j >= n) out[j] = -std::numeric_limits<T>::infinity();
+                    else out[j] = table[bias_index[i * n + j] * heads + h] + (masked && lab[i] != lab[j] ? T(-100) : T(0));
+                }
+    }
+}
+// table_grad[bias_index[i n + j] heads + h] += each chunk's dS sums (chunks, heads, n, np), in chunk order.
+template <class T>
+PARALLAX_NOINLINE void window_bias_grad(T* table_grad, const T* dbias, std::size_t chunks, const std::uint16_t* bias_index, std::size_t heads,
+                                        std::size_t n, std::size_t np) noexcept
+{
+    for (std::size_t c = 0; c < chunks; ++c)
+        for (std::size_t h = 0; h < heads; ++h) {
+            const T* part = dbias + (c * heads + h) * n * np;
+            for (std::size_t i = 0; i < n; ++i)
+                for (std::size_t j = 0; j < n; ++j) table_grad[bias_index[i * n + j] * heads + h] += part[i * np + j];
+        }
+}
+
 // WindowAttention but its shift: the shift only changes which tokens a window holds and its masks
 // (tables built by the constructor), so a stage's plain and shifted blocks, which alternate, run
 // one compiled copy of the code instead of one per shift (half of its compile time).
@@ -172,14 +203,8 @@ struct WindowAttentionCore {
                 attend_window_backward(bw / windows, bw % windows, cache, dattended.sample(bw / windows), dqkv.sample(bw / windows),
                                        cache.scratch.sample(c), cache.dbias.sample(c));
         });
-        T* table_grad = relative_position_bias_table.grad.data();
-        for (std::size_t c = 0; c < chunks; ++c)
-            for (std::size_t h = 0; h < Heads; ++h) {
-                const T* part = cache.dbias.sample(c) + h * window_tokens * padded_tokens;
-                for (std::size_t i = 0; i < window_tokens; ++i)
-                    for (std::size_t j = 0; j < window_tokens; ++j)
-                        table_grad[bias_index[i * window_tokens + j] * Heads + h] += part[i * padded_tokens + j];
-            }
+        window_bias_grad(relative_position_bias_table.grad.data(), cache.dbias.data(), chunks, bias_index.data(), Heads, window_tokens,
+                         padded_tokens);
 
         dx.resize(batch);
         auto dx_tokens = Tensor<Shape<tokens, channels>, T>::view(dx.data(), batch);
@@ -216,17 +241,10 @@ private:
     void build_bias(Tensor<Shape<Heads, window_tokens, padded_tokens>, T>& bias) const
     {
         bias.resize(mask_classes());
-        const T* table = relative_position_bias_table.data();
-        T* out = bias.data();
-        for (std::size_t cls = 0; cls < mask_classes(); ++cls) {
-            const std::uint8_t* lab = region.data() + class_window(cls) * window_tokens;
-            for (std::size_t h = 0; h < Heads; ++h)
-                for (std::size_t i = 0; i < window_tokens; ++i, out += padded_tokens)
-                    for (std::size_t j = 0; j < padded_tokens; ++j) {
-                        if (j >= window_tokens) out[j] = -std::numeric_limits<T>::infinity();
-                        else out[j] = table[bias_index[i * window_tokens + j] * Heads + h] + (shift_ > 0 && lab[i] != lab[j] ? T(-100) : T(0));
-                    }
-        }
+        std::array<const std::uint8_t*, 4> labels{};
+        for (std::size_t cls = 0; cls < mask_classes(); ++cls) labels[cls] = region.data() + class_window(cls) * window_tokens;
+        window_bias(bias.data(), relative_position_bias_table.data(), bias_index.data(), labels.data(), mask_classes(), Heads, window_tokens,
+                    padded_tokens, shift_ > 0);
     }
 
     void attend_window(std::size_t b, std::size_t w, Cache& cache, T* scratch) const

@@ -121,8 +121,8 @@ public:
     }
 
 private:
-    void push(std::string_view name, std::string_view prefix, T* value, T* grad, std::size_t size,
-              std::span<const std::size_t> shape)
+    PARALLAX_NOINLINE void push(std::string_view name, std::string_view prefix, T* value, T* grad, std::size_t size,
+                                std::span<const std::size_t> shape)  // out of line: add()'s visitor is one call per Param type
     {
         PARALLAX_ASSERT(value != nullptr && grad != nullptr, "parallax::optim::ParamList: a parameter has no storage");
         for (const auto& q : params_)
