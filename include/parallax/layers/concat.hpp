@@ -7,6 +7,7 @@
 //   cat.forward(skip, up, y);                                    // y: Shape<8, 8, 896>
 #pragma once
 
+#include "parallax/config.hpp"
 #include "parallax/core/context.hpp"
 #include "parallax/core/shape.hpp"
 #include "parallax/core/tensor.hpp"
@@ -29,6 +30,29 @@ constexpr bool concat_leading_dims_match()
                   "above); resize or pool one of them first");
     return true;
 }
+
+// Rows of y = [a (ca values), b (cb values)], and back: out of line with the widths at run time (one
+// compiled copy for every pair of shapes).
+template <class T>
+PARALLAX_NOINLINE void concat_rows(const T* a, std::size_t ca, const T* b, std::size_t cb, T* y, std::size_t rows, ThreadPool* pool)
+{
+    parallel_for(pool, rows, [&](std::size_t r0, std::size_t r1) {
+        for (std::size_t r = r0; r < r1; ++r) {
+            std::copy_n(a + r * ca, ca, y + r * (ca + cb));
+            std::copy_n(b + r * cb, cb, y + r * (ca + cb) + ca);
+        }
+    });
+}
+template <class T>
+PARALLAX_NOINLINE void split_rows(const T* y, std::size_t ca, std::size_t cb, T* a, T* b, std::size_t rows, ThreadPool* pool)
+{
+    parallel_for(pool, rows, [&](std::size_t r0, std::size_t r1) {
+        for (std::size_t r = r0; r < r1; ++r) {
+            std::copy_n(y + r * (ca + cb), ca, a + r * ca);
+            std::copy_n(y + r * (ca + cb) + ca, cb, b + r * cb);
+        }
+    });
+}
 }  // namespace detail
 
 template <ShapeType ShapeA, ShapeType ShapeB, class T = float>
@@ -46,12 +70,7 @@ struct ConcatLayer {
     {
         PARALLAX_ASSERT(a.batch() == b.batch(), "parallax::Concat: both inputs must hold the same batch");
         y.resize(a.batch());
-        parallel_for(pool, a.batch() * rows, [&](std::size_t r0, std::size_t r1) {
-            for (std::size_t r = r0; r < r1; ++r) {
-                std::copy_n(a.data() + r * a_channels, a_channels, y.data() + r * channels);
-                std::copy_n(b.data() + r * b_channels, b_channels, y.data() + r * channels + a_channels);
-            }
-        });
+        detail::concat_rows(a.data(), a_channels, b.data(), b_channels, y.data(), a.batch() * rows, pool);
     }
     void forward(const Tensor<ShapeA, T>& a, const Tensor<ShapeB, T>& b, Tensor<out_shape, T>& y, Context& ctx) const
     {
@@ -63,12 +82,7 @@ struct ConcatLayer {
     {
         da.resize(dy.batch());
         db.resize(dy.batch());
-        parallel_for(pool, dy.batch() * rows, [&](std::size_t r0, std::size_t r1) {
-            for (std::size_t r = r0; r < r1; ++r) {
-                std::copy_n(dy.data() + r * channels, a_channels, da.data() + r * a_channels);
-                std::copy_n(dy.data() + r * channels + a_channels, b_channels, db.data() + r * b_channels);
-            }
-        });
+        detail::split_rows(dy.data(), a_channels, b_channels, da.data(), db.data(), dy.batch() * rows, pool);
     }
     void backward(const Tensor<out_shape, T>& dy, Tensor<ShapeA, T>& da, Tensor<ShapeB, T>& db, Context& ctx) const
     {
