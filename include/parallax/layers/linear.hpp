@@ -8,6 +8,7 @@
 #pragma once
 
 #include "parallax/core/gemm.hpp"
+#include "parallax/core/kernels.hpp"
 #include "parallax/layers/concepts.hpp"
 
 #include <cmath>
@@ -35,10 +36,7 @@ PARALLAX_NOINLINE void linear_backward(const T* x, const T* w, const T* dy, T* d
     gemm(Trans::no, Trans::no, rows, in, out, T(1), dy, out, w, in, T(0), dx, in, pool);
     gemm(Trans::yes, Trans::no, out, in, rows, T(1), dy, out, x, in, T(1), dw, in, pool);
     if (db)
-        for (std::size_t r = 0; r < rows; ++r) {
-            const T* g = dy + r * out;
-            for (std::size_t o = 0; o < out; ++o) db[o] += g[o];
-        }
+        for (std::size_t r = 0; r < rows; ++r) kernels::add(db, dy + r * out, db, out);
 }
 }  // namespace detail
 

@@ -2,8 +2,8 @@
 // PatchMerge (s = 2, map -> patches) and PatchExpand (patches -> map).
 //
 // One out-of-line function for every layer shape, its sizes passed at run time: with them as template
-// constants each layer's loops were unrolled into hundreds of fixed-size copies, a fifth of a Swin
-// net's compile time, for a memory-bound pass that moves a few kB per sample.
+// constants Clang unrolled each layer's loops into hundreds of fixed-size copies (2.6 s of a Swin
+// net's 18 s compile), for a memory-bound pass that moves a few kB per sample.
 #pragma once
 
 #include "parallax/config.hpp"
