@@ -194,9 +194,9 @@ int main(int argc, char** argv)
             if ((i + 1) % 50 == 0) std::fprintf(stderr, "%zu / %zu\n", i + 1, count);
         }
 
-        nlohmann::json report = {{"table", "II"}, {"images", count}, {"num_disparities", opt.sgm.num_disparities},
+        io::Json report = {{"table", "II"}, {"images", count}, {"num_disparities", opt.sgm.num_disparities},
                                  {"merge", cfg.merge}, {"crop", cfg.crop}, {"max_depth", 80}, {"median_scaling", false},
-                                 {"rows", nlohmann::json::array()}};
+                                 {"rows", io::Json::array()}};
         std::string md = "| Method | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | images |\n|---|---|---|---|---|---|---|---|---|\n";
         for (const auto& [row, predict] : rows) {
             const auto m = row.mean.mean();

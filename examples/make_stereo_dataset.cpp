@@ -171,7 +171,7 @@ int main(int argc, char** argv)
             const auto bytes = io::read_file(root / "manifest.json");
             io::Json old, now = m;
             try {
-                old = io::detail::parse_json_text<io::Json>(std::string_view(bytes.data(), bytes.size()), (root / "manifest.json").string());
+                old = io::parse_json(std::string_view(bytes.data(), bytes.size()), (root / "manifest.json").string());
             } catch (const io::Error&) {  // unreadable (or nested past the bound): not this dataset
                 old = nullptr;
             }

@@ -30,7 +30,7 @@
 namespace nav_run {
 
 using namespace parallax;
-using Json = nlohmann::ordered_json;
+using io::Json;
 
 struct RunConfig {
     std::string extractor = "view_synthesis";  // none | autoencoder | view_synthesis | depth_output | depth_bottleneck
@@ -163,8 +163,13 @@ inline void plot_training(const std::string& out, const std::vector<std::uint64_
         std::ifstream f(seed_dir(out, seed) / "log.jsonl");
         io::Series r{.label = "seed " + std::to_string(seed)}, a{.label = "seed " + std::to_string(seed)};
         for (std::string line; std::getline(f, line);) {
-            const Json j = Json::parse(line, nullptr, false);
-            if (j.is_discarded() || j.value("type", "") != "train") continue;
+            Json j;
+            try {
+                j = io::parse_json(line, "log.jsonl");
+            } catch (const io::Error&) {
+                continue;  // a line cut short when a run was stopped
+            }
+            if (j.value("type", "") != "train") continue;
             const double steps = j["steps"].template get<double>();
             r.x.push_back(steps), r.y.push_back(j["mean_return"].is_number() ? j["mean_return"].template get<double>() : NAN);
             a.x.push_back(steps), a.y.push_back(j["aux_loss"].is_number() ? j["aux_loss"].template get<double>() : NAN);

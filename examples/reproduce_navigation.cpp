@@ -233,8 +233,12 @@ std::optional<nav_run::SeedResult> read_run(const nav_run::RunConfig& cfg, std::
     std::ifstream log(dir / "log.jsonl");
     for (std::string line; std::getline(log, line);) {
         if (line.empty()) continue;
-        const Json j = Json::parse(line, nullptr, false);
-        if (j.is_discarded()) continue;  // a line cut by a kill; the checkpoint, not the log, is what resumes
+        Json j;
+        try {
+            j = io::parse_json(line, (dir / "log.jsonl").string());
+        } catch (const io::Error&) {
+            continue;  // a line cut by a kill; the checkpoint, not the log, is what resumes
+        }
         if (j.value("type", "") == "train") r.seconds = j.value("seconds", r.seconds);
         if (j.value("type", "") != "eval") continue;
         r.eval_steps.push_back(j.at("steps").get<double>());
@@ -439,7 +443,7 @@ std::string finished_runs(const StudyConfig& c, const std::vector<Setup>& setups
 void store_runs(const StudyConfig& c, const std::vector<std::string>& per_rank)
 {
     for (const auto& text : per_rank) {
-        const Json runs = Json::parse(text);  // named: items() of a temporary would dangle in the loop
+        const Json runs = io::parse_json(text, "a rank's results");  // named: items() of a temporary would dangle in the loop
         for (const auto& [key, result] : runs.items()) {
             const auto path = std::filesystem::path(c.out) / key / "result.json";
             if (std::filesystem::exists(path)) continue;

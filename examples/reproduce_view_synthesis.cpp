@@ -698,7 +698,7 @@ int study(int argc, char** argv, [[maybe_unused]] const cli::World* world)
         const auto all = world->gather(io::Json(trained).dump());
         if (rank != 0) return mine_finished ? 0 : 3;
         for (const auto& text : all) {
-            const io::Json rows = io::Json::parse(text);  // named: items() of a temporary would dangle in the loop
+            const io::Json rows = io::parse_json(text, "a rank's results");  // named: items() of a temporary would dangle in the loop
             for (const auto& [key, row] : rows.items()) trained[key] = row;
         }
     }

@@ -91,7 +91,7 @@ struct Log {
         std::ifstream in(path);
         for (std::string s; std::getline(in, s);) {
             try {  // a damaged line (a kill mid-write, or nested past the bound) is dropped like a later one
-                const auto j = io::detail::parse_json_text<io::Json>(s, path.string());
+                const auto j = io::parse_json(s, path.string());
                 if (j.is_object() && j.contains("step") && j["step"].is_number_unsigned() && j["step"].get<std::uint64_t>() <= upto) lines.push_back(s);
             } catch (const io::Error&) {
             }
@@ -111,8 +111,13 @@ void plot_curves(const Log& log, const fs::path& out, const std::string& title)
 {
     io::Series loss{.label = "training loss (mean over log_every steps)"}, psnr{.label = "test PSNR", .marker_size = 3};
     for (const auto& l : log.lines) {
-        const auto j = io::Json::parse(l, nullptr, false);
-        if (j.is_discarded() || !j.contains("step")) continue;
+        io::Json j;
+        try {
+            j = io::parse_json(l, "log.jsonl");
+        } catch (const io::Error&) {
+            continue;  // a line cut short when a run was stopped
+        }
+        if (!j.contains("step")) continue;
         if (j.contains("loss") && j["loss"].is_number()) loss.x.push_back(j["step"].get<double>()), loss.y.push_back(j["loss"].get<double>());
         if (j.contains("test_psnr") && j["test_psnr"].is_number()) psnr.x.push_back(j["step"].get<double>()), psnr.y.push_back(j["test_psnr"].get<double>());
     }

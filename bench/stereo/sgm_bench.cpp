@@ -28,14 +28,13 @@
 //   bench/stereo/run.sh [threads] [stereo_folder...]     # or: build/bench/sgm_bench [threads] [stereo_folder...]
 #include "bench.hpp"
 
+#include "parallax/io/json_config.hpp"
 #include "parallax/io/read_file.hpp"
 #include "parallax/vision/color.hpp"
 #include "parallax/vision/disparity_metrics.hpp"
 #include "parallax/vision/sgm.hpp"
 #include "parallax/vision/stereo_folder.hpp"
 #include "parallax/vision/synthetic_stereo.hpp"
-
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -45,6 +44,7 @@
 #include <ctime>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -140,7 +140,7 @@ int main(int argc, char** argv)
             pairs.push_back(std::move(p));
         }
         const auto bytes = io::read_file(folder.root() / "manifest.json");  // StereoFolder checked it
-        const nlohmann::json manifest = nlohmann::json::parse(bytes.begin(), bytes.end());
+        const auto manifest = io::parse_json(std::string_view(bytes.data(), bytes.size()), (folder.root() / "manifest.json").string());
         sets.push_back({"rendered " + manifest.value("scene", std::string("?")) + " pairs of " + std::string(argv[a]), std::move(pairs)});
         char note[160];
         std::snprintf(note, sizeof note, "of the pixels with depth, not counted: %.1f%% occluded in the right view, %.1f%% beyond d = %d",

@@ -241,7 +241,7 @@ TEST_CASE("checkpoint: metadata nested past the JSON depth bound is a 'format' e
     io::save_checkpoint(p, s.net, s.opt, s.extras);
     std::string what;
     CHECK(load_error(p, &what) == "format");
-    CHECK(what.find("deep.bin: JSON nested 202 levels deep") != std::string::npos);
+    CHECK(what.find("deep.bin: JSON nested more than 64 levels deep") != std::string::npos);
     s.extras.metadata = {{"config", io::Json::array({io::Json::array({1})})}};  // shallow nesting still loads
     io::save_checkpoint(p, s.net, s.opt, s.extras);
     CHECK(load_error(p) == "none");

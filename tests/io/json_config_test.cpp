@@ -177,7 +177,7 @@ TEST_CASE("options_help: every leaf option with its current value, dotted, in de
 }
 
 // Regressions (issue 18): every nlohmann exception becomes io::Error naming the file; numbers are
-// range-checked before conversion; nesting is bounded before the value is built.
+// range-checked before conversion; nesting is bounded while the value is built.
 TEST_CASE("json_config: hostile numbers and nesting are io::Errors that name the file")
 {
     TempDir dir;
@@ -198,7 +198,47 @@ TEST_CASE("json_config: hostile numbers and nesting are io::Errors that name the
     CHECK(c.steps == 9007199254740992u);  // 2^53 as a double is exact
     CHECK(c.seed == -2147483648);
     const std::string deep = "{\"channels\": " + std::string(100, '[') + std::string(100, ']') + "}";
-    CHECK(error_of([&] { io::config_from_string<TrainConfig>(deep, "deep.json"); }, &id).find("deep.json: JSON nested 101 levels deep") != std::string::npos);
+    CHECK(error_of([&] { io::config_from_string<TrainConfig>(deep, "deep.json"); }, &id).find("deep.json: JSON nested more than 64 levels deep") != std::string::npos);
+    CHECK(id == "format");
+}
+
+// Regression: nlohmann's own builder finds every key of an ordered object by linear search, so a
+// read_json of one object of n keys took n^2/2 comparisons (300,000 keys, 3.6 MB: over a minute; the
+// 256 MB read_json accepts: days). The timeout is a hang guard far above the linear parse's time.
+TEST_CASE("json_config: an object of 300,000 keys reads in order, a repeated key keeps its place and its last value" * doctest::timeout(30))
+{
+    TempDir dir;
+    const fs::path wide = dir.path / "wide.json";
+    std::string text = "{";
+    for (int i = 0; i < 300000; ++i) text += "\"k" + std::to_string(i) + "\": " + std::to_string(i) + ", ";
+    text += R"("k7": "again", "last": true})";
+    io::write_file_atomic(wide, std::string_view(text));
+    const io::Json j = io::read_json(wide);
+    REQUIRE(j.size() == 300001);
+    const auto& members = j.get_ref<const io::Json::object_t&>();  // a vector of (key, value), in file order
+    CHECK(members.front().first == "k0");
+    CHECK(members.begin()[299999].first == "k299999");
+    CHECK(members.begin()[7].first == "k7");      // the first place,
+    CHECK(members.begin()[7].second == "again");  // the last value
+    CHECK(members.back().first == "last");
+    CHECK(j.at("k123456") == 123456);
+}
+
+// The depth bound is counted by the parser, so a quote inside a comment (which a scan of the raw text
+// would take for the start of a string) cannot hide nesting; 64 levels read, 65 do not.
+TEST_CASE("json_config: the nesting bound holds exactly, and through comments")
+{
+    TempDir dir;
+    const fs::path f = dir.path / "nest.json";
+    auto nested = [](int levels) { return std::string(std::size_t(levels), '[') + std::string(std::size_t(levels), ']'); };
+    io::write_file_atomic(f, std::string_view("{\"a\": " + nested(63) + "}"));  // 64 levels with the object
+    CHECK(io::read_json(f).at("a").is_array());
+    io::write_file_atomic(f, std::string_view("{\"a\": " + nested(64) + "}"));
+    std::string id;
+    CHECK(error_of([&] { (void)io::read_json(f); }, &id).find(f.string() + ": JSON nested more than 64 levels deep") != std::string::npos);
+    CHECK(id == "format");
+    const std::string commented = "// a 5\" screen\n{\"channels\": " + nested(100000) + "}";
+    CHECK(error_of([&] { io::config_from_string<TrainConfig>(commented, "c.json"); }, &id).find("c.json: JSON nested more than 64 levels deep") != std::string::npos);
     CHECK(id == "format");
 }
 

@@ -215,7 +215,7 @@ TEST_CASE("safetensors: damaged and inconsistent files are rejected")
 
 // Regressions (issue 18): a deeply nested shape overflowed the stack while the error message
 // dump()ed it; integers read from the header are range-checked, never converted blindly.
-TEST_CASE("safetensors: nesting is bounded before parsing, integers are range-checked")
+TEST_CASE("safetensors: nesting is bounded while parsing, integers are range-checked")
 {
     TempDir dir;
     const fs::path bad = dir.path / "bad.safetensors";
@@ -226,7 +226,7 @@ TEST_CASE("safetensors: nesting is bounded before parsing, integers are range-ch
         FAIL("a header nested 100k levels deep was accepted");
     } catch (const io::Error& e) {
         CHECK(e.id() == "format");
-        CHECK(std::string(e.what()).find("JSON nested 100003 levels deep") != std::string::npos);
+        CHECK(std::string(e.what()).find("JSON nested more than 64 levels deep") != std::string::npos);
         CHECK(std::string(e.what()).size() < 300);  // the value is never printed whole
     }
     // A nested shape entry within the depth bound: named, not printed.

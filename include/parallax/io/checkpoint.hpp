@@ -39,8 +39,6 @@ namespace parallax::io {
 static_assert(std::endian::native == std::endian::little,
               "parallax::io::checkpoint: the format is little-endian and this build does not byte-swap");
 
-using Json = nlohmann::ordered_json;
-
 inline constexpr char checkpoint_magic[8] = {'P', 'L', 'X', 'C', 'K', 'P', 'T', '\0'};
 inline constexpr std::uint32_t checkpoint_version = 1;
 inline constexpr std::size_t checkpoint_header_size = 24;  // magic, version, reserved, file size
@@ -261,7 +259,7 @@ CheckpointExtras load_checkpoint(const std::filesystem::path& path, Model& model
     if (meta_len > n) throw Error("format", src, "implausible metadata length " + std::to_string(meta_len));
     std::string meta(static_cast<std::size_t>(meta_len), '\0');
     if (!is.read(meta.data(), static_cast<std::streamsize>(meta_len))) throw Error("format", src, "the data ends inside the metadata");
-    extras.metadata = detail::parse_json_text<Json>(meta, src);  // bounded depth: callers walk and dump() it
+    extras.metadata = detail::parse_json_text(meta, src);  // bounded depth: callers walk and dump() it
     const auto model_records = read_records(is, src, n);
     const auto opt_records = read_records(is, src, n);
     const auto nblobs = detail::read_pod<std::uint64_t>(is, src, "the blob count");

@@ -32,9 +32,6 @@
 
 namespace parallax::io {
 
-// Key order in written configs is declaration order, so a dumped config reads like its struct.
-using Json = nlohmann::ordered_json;
-
 namespace detail {
 struct ProbeVisitor {
     template <class M>
@@ -208,11 +205,6 @@ Json write_value(const M& m)
     }
 }
 
-inline Json parse_json(std::string_view text, std::string_view source)
-{
-    return parse_json_text<Json>(text, source, /*ignore_comments=*/true);
-}
-
 // What an override's key leads to: does it exist, and is it a bool (so "--flag" alone means true)?
 enum class KeyKind { missing, boolean, other };
 
@@ -252,17 +244,24 @@ void apply_json(Cfg& cfg, const Json& j, std::string_view source)
     detail::read_value(j, cfg, "", source);
 }
 
+// A JSON document from text (comments allowed, as in configs); any failure is io::Error("format")
+// naming `source`. The one way parallax reads JSON it did not just build, its own logs included.
+inline Json parse_json(std::string_view text, std::string_view source)
+{
+    return detail::parse_json_text(text, source, /*ignore_comments=*/true);
+}
+
 // A whole JSON document from a file (a run's results, a manifest), errors naming the file.
 inline Json read_json(const std::filesystem::path& path)
 {
     const auto bytes = read_file(path, std::uint64_t{1} << 28);
-    return detail::parse_json(std::string_view(bytes.data(), bytes.size()), path.string());
+    return parse_json(std::string_view(bytes.data(), bytes.size()), path.string());
 }
 
 template <ConfigStruct Cfg>
 void apply_json_text(Cfg& cfg, std::string_view text, std::string_view source)
 {
-    apply_json(cfg, detail::parse_json(text, source), source);
+    apply_json(cfg, parse_json(text, source), source);
 }
 
 // Defaults of the struct, then the JSON text (an embedded default config).
@@ -309,7 +308,7 @@ void apply_override(Cfg& cfg, std::string_view key, std::string_view value, std:
             j = std::string(value);
         } else {
             try {
-                j = detail::parse_json(value, source);
+                j = parse_json(value, source);
             } catch (const Error&) {
                 j = std::string(value);  // so the error says "got a string (...)"
             }

@@ -111,7 +111,7 @@ inline SafeTensors parse_safetensors(std::span<const char> file, std::string_vie
     if (header_len > n - 8) throw Error("truncated", src, "the header claims " + std::to_string(header_len) + " bytes, the file has " + std::to_string(n - 8) + " after the length");
     const std::string_view text(file.data() + 8, static_cast<std::size_t>(header_len));
     if (text.empty() || text.front() != '{') throw Error("format", src, "the header is not a JSON object");
-    const nlohmann::json header = detail::parse_json_text<nlohmann::json>(text, src);  // bounded depth, errors name the file
+    const Json header = detail::parse_json_text(text, src);  // bounded depth, errors name the file
     if (!header.is_object()) throw Error("format", src, "the header is not a JSON object");
     const std::uint64_t data_size = n - 8 - header_len;
     const char* data = file.data() + 8 + header_len;
@@ -156,7 +156,7 @@ inline SafeTensors parse_safetensors(std::span<const char> file, std::string_vie
         t.data.resize(static_cast<std::size_t>(end - begin));
         if (end > begin) std::memcpy(t.data.data(), data + begin, static_cast<std::size_t>(end - begin));
         auto [pos, fresh] = out.tensors.emplace(name, std::move(t));
-        (void)fresh;  // nlohmann keeps one entry per key
+        (void)fresh;  // the parser keeps one entry per key
         spans.push_back({begin, end, &pos->first});
     }
     // The tensors must tile the data exactly: an overlap aliases two tensors, a hole hides bytes.
@@ -181,7 +181,7 @@ inline SafeTensors read_safetensors(const std::filesystem::path& path)
 // reference writer does, so every tensor starts 8-byte aligned.
 inline void write_safetensors(const std::filesystem::path& path, const SafeTensors& st)
 {
-    nlohmann::json header = nlohmann::json::object();
+    Json header = Json::object();
     if (!st.metadata.empty()) header["__metadata__"] = st.metadata;
     std::uint64_t offset = 0;
     for (const auto& [name, t] : st.tensors) {

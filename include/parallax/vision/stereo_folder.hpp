@@ -48,7 +48,7 @@ public:
     {
         const auto file = (root_ / "manifest.json").string();
         const auto bytes = io::read_file(root_ / "manifest.json", std::uint64_t{1} << 28);
-        const auto j = io::detail::parse_json_text<nlohmann::json>(std::string_view(bytes.data(), bytes.size()), file);
+        const auto j = io::detail::parse_json_text(std::string_view(bytes.data(), bytes.size()), file);
         // at() and get<std::string>() throw nlohmann's own exceptions: they become io::Error naming the file.
         try {
             if (!j.is_object()) throw io::Error("format", file, "the manifest is not a JSON object");
@@ -154,17 +154,17 @@ private:
         return out;
     }
 
-    static double number(const nlohmann::json& v, const std::string& file, const std::string& where)
+    static double number(const io::Json& v, const std::string& file, const std::string& where)
     {
         return io::detail::json_number<double>(v, file, where);
     }
-    static std::string text(const nlohmann::json& v, const std::string& file, const std::string& where)
+    static std::string text(const io::Json& v, const std::string& file, const std::string& where)
     {
         if (!v.is_string()) throw io::Error("type", file, where + ": expected a string, got " + io::detail::json_describe(v));
         return v.get<std::string>();
     }
     template <std::size_t N>
-    static std::array<double, N> numbers(const nlohmann::json& v, const std::string& file, const std::string& where)
+    static std::array<double, N> numbers(const io::Json& v, const std::string& file, const std::string& where)
     {
         if (!v.is_array() || v.size() != N)
             throw io::Error("type", file, where + ": expected an array of " + std::to_string(N) + " numbers, got " + io::detail::json_describe(v));
