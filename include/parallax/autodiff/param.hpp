@@ -7,8 +7,10 @@
 //   weight.value(0, i, j) = 1.f;
 #pragma once
 
+#include "parallax/config.hpp"
 #include "parallax/core/tensor.hpp"
 
+#include <string>
 #include <string_view>
 #include <type_traits>
 
@@ -36,6 +38,18 @@ struct is_param<Param<S, T>> : std::true_type {};
 // Anything with visit_parameters: a bound layer, a net, a hand-written bundle of Params.
 template <class N>
 concept ParameterHolder = requires(N& n) { n.visit_parameters([](std::string_view, auto&) {}); };
+
+// "a" + "b" -> "a.b", the PyTorch state_dict convention; an empty prefix adds nothing. Out of line:
+// every visitor of every parameter calls it (inlined, it was copied into each).
+PARALLAX_NOINLINE inline std::string join_name(std::string_view prefix, std::string_view name)
+{
+    std::string s;
+    s.reserve(prefix.size() + name.size() + 1);
+    s.append(prefix);
+    if (!prefix.empty() && !name.empty()) s.push_back('.');
+    s.append(name);
+    return s;
+}
 
 // Zero every gradient of a layer or net.
 template <class L>

@@ -60,18 +60,6 @@ void visit_buffers(L& layer, F&& f)
     if constexpr (requires { layer.visit_buffers(f); }) layer.visit_buffers(f);
 }
 
-// "a" + "b" -> "a.b", the PyTorch state_dict convention; an empty prefix adds nothing. Out of line:
-// every visitor of every parameter calls it (inlined, it was copied into each).
-PARALLAX_NOINLINE inline std::string join_name(std::string_view prefix, std::string_view name)
-{
-    std::string s;
-    s.reserve(prefix.size() + name.size() + 1);
-    s.append(prefix);
-    if (!prefix.empty() && !name.empty()) s.push_back('.');
-    s.append(name);
-    return s;
-}
-
 // Wraps a visitor so a child's names come out prefixed: visit a child as `child.visit_parameters(prefixed("conv1", f))`.
 template <class F>
 auto prefixed(std::string_view prefix, F& f)

@@ -128,10 +128,7 @@ private:
         for (const auto& q : params_)
             PARALLAX_ASSERT(q.value != value, "parallax::optim::ParamList: the same Param was visited twice");
         ParamRef<T> r;
-        r.name.reserve(prefix.size() + name.size() + 1);
-        r.name.append(prefix);
-        if (!prefix.empty() && !name.empty()) r.name.push_back('.');
-        r.name.append(name);
+        r.name = join_name(prefix, name);
         r.value = value;
         r.grad = grad;
         r.size = size;
