@@ -64,6 +64,20 @@ TEST_CASE_TEMPLATE("kernels: activations, fast path equals the reference on ragg
         kernels::gelu_backward(x.data(), dy.data(), a.data(), n);
         kernels::reference::gelu_backward(x.data(), dy.data(), b.data(), n);
         check_close(a, b, tol<T>());
+        // The fused pass gives the bits of the two passes it replaces, fast and reference alike.
+        for (bool fast : {true, false}) {
+            CAPTURE(fast);
+            std::vector<T> y1(n), dx1(n), y2(n), dx2(n);
+            if (fast) {
+                kernels::gelu_forward(x.data(), y1.data(), n), kernels::gelu_backward(x.data(), dy.data(), dx1.data(), n);
+                kernels::gelu_forward_backward(x.data(), dy.data(), y2.data(), dx2.data(), n);
+            } else {
+                kernels::reference::gelu_forward(x.data(), y1.data(), n), kernels::reference::gelu_backward(x.data(), dy.data(), dx1.data(), n);
+                kernels::reference::gelu_forward_backward(x.data(), dy.data(), y2.data(), dx2.data(), n);
+            }
+            check_close(y2, y1, 0);
+            check_close(dx2, dx1, 0);
+        }
 
         kernels::tanh_forward(x.data(), ya.data(), n);
         kernels::reference::tanh_forward(x.data(), yb.data(), n);

@@ -109,6 +109,19 @@ void gelu_backward(const T* x, const T* dy, T* dx, std::size_t n)
         dx[i] = dy[i] * (cdf + x[i] * pdf);
     }
 }
+// Both at once, Phi(x) computed once: y = x Phi(x) and dx = dy (Phi(x) + x phi(x)).
+template <class T>
+void gelu_forward_backward(const T* x, const T* dy, T* y, T* dx, std::size_t n)
+{
+    const T inv_sqrt2 = T(0.70710678118654752440);
+    const T inv_sqrt_2pi = T(0.39894228040143267794);
+    for (std::size_t i = 0; i < n; ++i) {
+        const T cdf = T(0.5) * (T(1) + std::erf(x[i] * inv_sqrt2));
+        const T pdf = std::exp(T(-0.5) * x[i] * x[i]) * inv_sqrt_2pi;
+        y[i] = x[i] * cdf;
+        dx[i] = dy[i] * (cdf + x[i] * pdf);
+    }
+}
 
 template <class T>
 void tanh_forward(const T* x, T* y, std::size_t n)
@@ -342,6 +355,34 @@ void gelu_backward(const T* x, const T* dy, T* dx, std::size_t n)
         x, dy);
 }
 
+// One pass for both (the Swin MLP's backward, which recomputes GELU's output instead of keeping it):
+// the lanes compute what gelu_forward and gelu_backward compute, so the bits are theirs.
+template <class T>
+void gelu_forward_backward(const T* x, const T* dy, T* y, T* dx, std::size_t n)
+{
+    using B = batch<T>;
+    const T inv_sqrt2 = T(0.70710678118654752440);
+    const T inv_sqrt_2pi = T(0.39894228040143267794);
+    constexpr std::size_t w = B::size;
+    const std::size_t nv = n - n % w;
+    std::size_t i = 0;
+    for (; i < nv; i += w) {
+        const B v = B::load_unaligned(x + i), g = B::load_unaligned(dy + i);
+        const B erf = erf_lanes(v * B(inv_sqrt2));
+        (B(T(0.5)) * v * (B(T(1)) + erf)).store_unaligned(y + i);
+        const B cdf = B(T(0.5)) * (B(T(1)) + erf);
+        const B pdf = xsimd::exp(B(T(-0.5)) * v * v) * B(inv_sqrt_2pi);
+        (g * (cdf + v * pdf)).store_unaligned(dx + i);
+    }
+    for (; i < n; ++i) {
+        const T e = std::erf(x[i] * inv_sqrt2);
+        y[i] = T(0.5) * x[i] * (T(1) + e);
+        const T cdf = T(0.5) * (T(1) + e);
+        const T pdf = std::exp(T(-0.5) * x[i] * x[i]) * inv_sqrt_2pi;
+        dx[i] = dy[i] * (cdf + x[i] * pdf);
+    }
+}
+
 template <class T>
 void tanh_forward(const T* x, T* y, std::size_t n)
 {
@@ -510,6 +551,13 @@ void gelu_backward(const T* x, const T* dy, T* dx, std::size_t n)
 {
     if constexpr (detail::has_simd<T>) detail::fast::gelu_backward(x, dy, dx, n);
     else reference::gelu_backward(x, dy, dx, n);
+}
+
+template <class T>
+void gelu_forward_backward(const T* x, const T* dy, T* y, T* dx, std::size_t n)
+{
+    if constexpr (detail::has_simd<T>) detail::fast::gelu_forward_backward(x, dy, y, dx, n);
+    else reference::gelu_forward_backward(x, dy, y, dx, n);
 }
 
 template <class T>

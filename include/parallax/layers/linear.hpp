@@ -28,12 +28,18 @@ PARALLAX_NOINLINE void linear_forward(const T* x, const T* w, const T* b, T* y, 
         for (std::size_t r = 0; r < rows; ++r) std::copy_n(b, out, y + r * out);
     gemm(Trans::no, Trans::yes, rows, out, in, T(1), x, in, w, in, b ? T(1) : T(0), y, out, pool);
 }
-// dx = dy W; dW += dy^T x; db += the column sums of dy (db may be null).
+// dx = dy W.
 template <class T>
-PARALLAX_NOINLINE void linear_backward(const T* x, const T* w, const T* dy, T* dx, T* dw, T* db, std::size_t rows, std::size_t in,
-                                       std::size_t out, ThreadPool* pool)
+PARALLAX_NOINLINE void linear_backward_input(const T* w, const T* dy, T* dx, std::size_t rows, std::size_t in, std::size_t out,
+                                             ThreadPool* pool)
 {
     gemm(Trans::no, Trans::no, rows, in, out, T(1), dy, out, w, in, T(0), dx, in, pool);
+}
+// dW += dy^T x; db += the column sums of dy (db may be null).
+template <class T>
+PARALLAX_NOINLINE void linear_backward_params(const T* x, const T* dy, T* dw, T* db, std::size_t rows, std::size_t in, std::size_t out,
+                                              ThreadPool* pool)
+{
     gemm(Trans::yes, Trans::no, out, in, rows, T(1), dy, out, x, in, T(1), dw, in, pool);
     if (db)
         for (std::size_t r = 0; r < rows; ++r) kernels::add(db, dy + r * out, db, out);
@@ -74,9 +80,21 @@ struct LinearLayer {
     void backward(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>&, const Tensor<out_shape, T>& dy,
                   Tensor<in_shape, T>& dx, Cache&, Context& ctx)
     {
-        dx.resize(x.batch());
-        detail::linear_backward(x.data(), weight.data(), dy.data(), dx.data(), weight.grad.data(), HasBias ? bias.grad.data() : nullptr,
-                                x.batch() * rows_per_sample, in_features, OutFeatures, ctx.pool);
+        backward_input(dy, dx, ctx);
+        backward_params(x, dy, ctx);
+    }
+
+    // backward's two halves, for a block that needs dx before it has x (the Swin MLP recomputes
+    // GELU's output, fc2's input, in the same pass as GELU's gradient, which needs fc2's dx).
+    void backward_input(const Tensor<out_shape, T>& dy, Tensor<in_shape, T>& dx, Context& ctx) const
+    {
+        dx.resize(dy.batch());
+        detail::linear_backward_input(weight.data(), dy.data(), dx.data(), dy.batch() * rows_per_sample, in_features, OutFeatures, ctx.pool);
+    }
+    void backward_params(const Tensor<in_shape, T>& x, const Tensor<out_shape, T>& dy, Context& ctx)
+    {
+        detail::linear_backward_params(x.data(), dy.data(), weight.grad.data(), HasBias ? bias.grad.data() : nullptr,
+                                       x.batch() * rows_per_sample, in_features, OutFeatures, ctx.pool);
     }
 
     template <class F>

@@ -54,7 +54,7 @@ struct SwinBlockCore {
         typename LinearLayer<Hidden, channels, true, T>::Cache fc2;
         typename GELULayer<Hidden, T>::Cache act;
         Tensor<InShape, T> n1, h, n2;   // (H, W, C) each: what backward reads (the branches' outputs it does not)
-        Tensor<Hidden, T> f1, g;        // (H, W, 4C)
+        Tensor<Hidden, T> f1;           // (H, W, 4C): GELU's input; its output is recomputed in backward
     };
 
     explicit SwinBlockCore(std::size_t shift) : attn(shift) {}
@@ -78,6 +78,7 @@ struct SwinBlockCore {
         // neither (DropPath keeps its mask; the projections' weight gradients read their inputs).
         Workspace::Frame frame;
         auto branch = frame.take<InShape, T>(x.batch()), dropped = frame.take<InShape, T>(x.batch());
+        auto g = frame.take<Hidden, T>(x.batch());
         norm1.forward(x, c.n1, c.norm1, ctx);
         attn.forward(c.n1, branch, c.attn, ctx);
         drop_path.forward(branch, dropped, c.drop1, ctx);
@@ -85,8 +86,8 @@ struct SwinBlockCore {
         kernels::add(x.data(), dropped.data(), c.h.data(), x.size());
         norm2.forward(c.h, c.n2, c.norm2, ctx);
         mlp.fc1.forward(c.n2, c.f1, c.fc1, ctx);
-        mlp.act.forward(c.f1, c.g, c.act, ctx);
-        mlp.fc2.forward(c.g, branch, c.fc2, ctx);
+        mlp.act.forward(c.f1, g, c.act, ctx);
+        mlp.fc2.forward(g, branch, c.fc2, ctx);
         drop_path.forward(branch, dropped, c.drop2, ctx);
         y.resize(x.batch());
         kernels::add(c.h.data(), dropped.data(), y.data(), x.size());
@@ -98,12 +99,19 @@ struct SwinBlockCore {
         Workspace::Frame frame;  // the gradients inside the block live for this call only
         auto d_c = frame.take<InShape, T>(x.batch()), d_c2 = frame.take<InShape, T>(x.batch()), dh = frame.take<InShape, T>(x.batch());
         auto d_hidden = frame.take<Hidden, T>(x.batch()), d_hidden2 = frame.take<Hidden, T>(x.batch());
+        auto g = frame.take<Hidden, T>(x.batch());
         // MLP branch: dy flows to h directly and through the branch. DropPath, the Linears and the
         // attention read no output, and DropPath its input only for the batch size: dy (below, dh)
-        // stands in for the tensors the cache does not keep.
+        // stands in for the tensors the cache does not keep. GELU's output g, which fc2's weight
+        // gradient reads, is recomputed from its input in the pass that takes GELU's gradient (one
+        // erf for both): that pass needs fc2's dx first, so fc2's backward runs in its two halves.
+        // A (H, W, 4C) tensor per block, the largest of its cache, is then not kept from forward.
         drop_path.backward(dy, dy, dy, d_c, c.drop2, ctx);
-        mlp.fc2.backward(c.g, dy, d_c, d_hidden, c.fc2, ctx);
-        mlp.act.backward(c.f1, c.g, d_hidden, d_hidden2, c.act, ctx);
+        mlp.fc2.backward_input(d_c, d_hidden, ctx);
+        kernels::for_blocks(ctx.pool, c.f1.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
+            kernels::gelu_forward_backward(c.f1.data() + b, d_hidden.data() + b, g.data() + b, d_hidden2.data() + b, e - b);
+        });
+        mlp.fc2.backward_params(g, d_c, ctx);
         mlp.fc1.backward(c.n2, c.f1, d_hidden2, d_c2, c.fc1, ctx);
         norm2.backward(c.h, c.n2, d_c2, dh, c.norm2, ctx);
         kernels::add(dh.data(), dy.data(), dh.data(), x.size());
