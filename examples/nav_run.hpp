@@ -153,6 +153,21 @@ inline void plot_progress(const std::vector<Curve>& curves, double max_steps, co
     plot.write_svg(std::filesystem::path(path).replace_extension(".svg"));
 }
 
+// Every whole line of a seed's log.jsonl, parsed; a line cut short when a run was stopped is skipped
+// (the checkpoint, not the log, is what resumes).
+inline std::vector<Json> read_log(const std::filesystem::path& file)
+{
+    std::vector<Json> entries;
+    std::ifstream f(file);
+    for (std::string line; std::getline(f, line);) {
+        try {
+            entries.push_back(io::parse_json(line, file.string()));
+        } catch (const io::Error&) {
+        }
+    }
+    return entries;
+}
+
 // Training curves from each seed's log.jsonl: episode reward and auxiliary loss against steps.
 inline void plot_training(const std::string& out, const std::vector<std::uint64_t>& seeds)
 {
@@ -160,15 +175,8 @@ inline void plot_training(const std::string& out, const std::vector<std::uint64_
     io::Plot aux{.title = "Auxiliary task loss", .x_label = "environment steps", .y_label = "auxiliary loss"};
     bool any_aux = false;
     for (std::uint64_t seed : seeds) {
-        std::ifstream f(seed_dir(out, seed) / "log.jsonl");
         io::Series r{.label = "seed " + std::to_string(seed)}, a{.label = "seed " + std::to_string(seed)};
-        for (std::string line; std::getline(f, line);) {
-            Json j;
-            try {
-                j = io::parse_json(line, "log.jsonl");
-            } catch (const io::Error&) {
-                continue;  // a line cut short when a run was stopped
-            }
+        for (const Json& j : read_log(seed_dir(out, seed) / "log.jsonl")) {
             if (j.value("type", "") != "train") continue;
             const double steps = j["steps"].template get<double>();
             r.x.push_back(steps), r.y.push_back(j["mean_return"].is_number() ? j["mean_return"].template get<double>() : NAN);

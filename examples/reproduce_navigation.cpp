@@ -230,15 +230,7 @@ std::optional<nav_run::SeedResult> read_run(const nav_run::RunConfig& cfg, std::
     }
     if (!fs::exists(dir / "log.jsonl")) return std::nullopt;
     nav_run::SeedResult r;
-    std::ifstream log(dir / "log.jsonl");
-    for (std::string line; std::getline(log, line);) {
-        if (line.empty()) continue;
-        Json j;
-        try {
-            j = io::parse_json(line, (dir / "log.jsonl").string());
-        } catch (const io::Error&) {
-            continue;  // a line cut by a kill; the checkpoint, not the log, is what resumes
-        }
+    for (const Json& j : nav_run::read_log(dir / "log.jsonl")) {
         if (j.value("type", "") == "train") r.seconds = j.value("seconds", r.seconds);
         if (j.value("type", "") != "eval") continue;
         r.eval_steps.push_back(j.at("steps").get<double>());

@@ -111,12 +111,7 @@ void plot_curves(const Log& log, const fs::path& out, const std::string& title)
 {
     io::Series loss{.label = "training loss (mean over log_every steps)"}, psnr{.label = "test PSNR", .marker_size = 3};
     for (const auto& l : log.lines) {
-        io::Json j;
-        try {
-            j = io::parse_json(l, "log.jsonl");
-        } catch (const io::Error&) {
-            continue;  // a line cut short when a run was stopped
-        }
+        const auto j = io::parse_json(l, "log.jsonl");  // Log::load kept only lines that parse
         if (!j.contains("step")) continue;
         if (j.contains("loss") && j["loss"].is_number()) loss.x.push_back(j["step"].get<double>()), loss.y.push_back(j["loss"].get<double>());
         if (j.contains("test_psnr") && j["test_psnr"].is_number()) psnr.x.push_back(j["step"].get<double>()), psnr.y.push_back(j["test_psnr"].get<double>());

@@ -94,7 +94,7 @@ void split_stage(Stage& stage, typename Stage::Cache& sc, const std::string& nam
                 static thread_local typename decltype(blk.mlp.fc2)::Cache f2c;
                 static thread_local typename decltype(blk.mlp.act)::Cache gc;
                 static thread_local Tensor<typename Blk::in_shape> t, dt;
-                static thread_local Tensor<typename Blk::Hidden> th, dth, tg;
+                static thread_local Tensor<typename Blk::Hidden> th, tg;
                 static thread_local Tensor<typename Blk::in_shape> dy;  // an incoming gradient (its values do not change the time)
                 if (dy.batch() != c.h.batch()) dy.resize(c.h.batch()), dy.fill(1e-3f);
                 if (J == 0) {  // per stage: depth identical blocks
@@ -115,15 +115,7 @@ void split_stage(Stage& stage, typename Stage::Cache& sc, const std::string& nam
                     blk.mlp.act.forward(th, tg, gc, ctx);
                     blk.mlp.fc2.forward(tg, t, f2c, ctx);
                 });
-                bk.time(name + " mlp b", [&] {  // as the block runs it: GELU's output recomputed with its gradient
-                    dth.resize(c.f1.batch());
-                    blk.mlp.fc2.backward_input(dy, th, ctx);
-                    kernels::for_blocks(ctx.pool, c.f1.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
-                        kernels::gelu_forward_backward(c.f1.data() + b, th.data() + b, tg.data() + b, dth.data() + b, e - b);
-                    });
-                    blk.mlp.fc2.backward_params(tg, dy, ctx);
-                    blk.mlp.fc1.backward(c.n2, c.f1, dth, dt, f1c, ctx);
-                });
+                bk.time(name + " mlp b", [&] { blk.mlp_backward(dy, dt, c, ctx); });
             }(),
             ...);
     }(std::make_index_sequence<Stage::depth>{});

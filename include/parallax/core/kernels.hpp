@@ -116,9 +116,10 @@ void gelu_forward_backward(const T* x, const T* dy, T* y, T* dx, std::size_t n)
     const T inv_sqrt2 = T(0.70710678118654752440);
     const T inv_sqrt_2pi = T(0.39894228040143267794);
     for (std::size_t i = 0; i < n; ++i) {
-        const T cdf = T(0.5) * (T(1) + std::erf(x[i] * inv_sqrt2));
+        const T e = std::erf(x[i] * inv_sqrt2);
+        y[i] = T(0.5) * x[i] * (T(1) + e);
+        const T cdf = T(0.5) * (T(1) + e);
         const T pdf = std::exp(T(-0.5) * x[i] * x[i]) * inv_sqrt_2pi;
-        y[i] = x[i] * cdf;
         dx[i] = dy[i] * (cdf + x[i] * pdf);
     }
 }

@@ -205,9 +205,6 @@ Json write_value(const M& m)
     }
 }
 
-// What an override's key leads to: does it exist, and is it a bool (so "--flag" alone means true)?
-enum class KeyKind { missing, boolean, other };
-
 // Finds the field at a dotted path and hands it to `on_leaf(member, path)`.
 template <class Cfg, class OnLeaf>
 void find_field(Cfg& cfg, std::string_view key, std::string_view prefix, std::string_view source, OnLeaf&& on_leaf)

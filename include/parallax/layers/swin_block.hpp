@@ -98,21 +98,11 @@ struct SwinBlockCore {
     {
         Workspace::Frame frame;  // the gradients inside the block live for this call only
         auto d_c = frame.take<InShape, T>(x.batch()), d_c2 = frame.take<InShape, T>(x.batch()), dh = frame.take<InShape, T>(x.batch());
-        auto d_hidden = frame.take<Hidden, T>(x.batch()), d_hidden2 = frame.take<Hidden, T>(x.batch());
-        auto g = frame.take<Hidden, T>(x.batch());
         // MLP branch: dy flows to h directly and through the branch. DropPath, the Linears and the
         // attention read no output, and DropPath its input only for the batch size: dy (below, dh)
-        // stands in for the tensors the cache does not keep. GELU's output g, which fc2's weight
-        // gradient reads, is recomputed from its input in the pass that takes GELU's gradient (one
-        // erf for both): that pass needs fc2's dx first, so fc2's backward runs in its two halves.
-        // A (H, W, 4C) tensor per block, the largest of its cache, is then not kept from forward.
+        // stands in for the tensors the cache does not keep.
         drop_path.backward(dy, dy, dy, d_c, c.drop2, ctx);
-        mlp.fc2.backward_input(d_c, d_hidden, ctx);
-        kernels::for_blocks(ctx.pool, c.f1.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
-            kernels::gelu_forward_backward(c.f1.data() + b, d_hidden.data() + b, g.data() + b, d_hidden2.data() + b, e - b);
-        });
-        mlp.fc2.backward_params(g, d_c, ctx);
-        mlp.fc1.backward(c.n2, c.f1, d_hidden2, d_c2, c.fc1, ctx);
+        mlp_backward(d_c, d_c2, c, ctx);
         norm2.backward(c.h, c.n2, d_c2, dh, c.norm2, ctx);
         kernels::add(dh.data(), dy.data(), dh.data(), x.size());
         // Attention branch.
@@ -121,6 +111,23 @@ struct SwinBlockCore {
         norm1.backward(x, c.n1, d_c2, dx, c.norm1, ctx);
         kernels::add(dx.data(), dh.data(), dx.data(), x.size());
         (void)y;
+    }
+
+    // The MLP's backward, from the gradient of fc2's output to that of fc1's input (also timed alone
+    // by bench/swin_step). GELU's output g, which fc2's weight gradient reads, is recomputed from its
+    // input in the pass that takes GELU's gradient (one erf for both); that pass needs fc2's dx
+    // first, so fc2's backward runs in its two halves. A (H, W, 4C) tensor per block, the largest of
+    // its cache, is then not kept from forward.
+    void mlp_backward(const Tensor<InShape, T>& d_out, Tensor<InShape, T>& d_in, Cache& c, Context& ctx)
+    {
+        Workspace::Frame frame;
+        auto d_hidden = frame.take<Hidden, T>(d_out.batch()), d_hidden2 = frame.take<Hidden, T>(d_out.batch()), g = frame.take<Hidden, T>(d_out.batch());
+        mlp.fc2.backward_input(d_out, d_hidden, ctx);
+        kernels::for_blocks(ctx.pool, c.f1.size(), kernels::parallel_grain, [&](std::size_t b, std::size_t e) {
+            kernels::gelu_forward_backward(c.f1.data() + b, d_hidden.data() + b, g.data() + b, d_hidden2.data() + b, e - b);
+        });
+        mlp.fc2.backward_params(g, d_out, ctx);
+        mlp.fc1.backward(c.n2, c.f1, d_hidden2, d_in, c.fc1, ctx);
     }
 
     template <class F>

@@ -87,13 +87,13 @@ class JsonBuilder {
 public:
     explicit JsonBuilder(std::size_t max_depth) : max_depth_(max_depth) {}
 
-    bool null() { return put(nullptr) != nullptr; }
-    bool boolean(bool v) { return put(v) != nullptr; }
-    bool number_integer(Json::number_integer_t v) { return put(v) != nullptr; }
-    bool number_unsigned(Json::number_unsigned_t v) { return put(v) != nullptr; }
-    bool number_float(Json::number_float_t v, const std::string&) { return put(v) != nullptr; }
-    bool string(std::string& v) { return put(std::move(v)) != nullptr; }
-    bool binary(Json::binary_t& v) { return put(std::move(v)) != nullptr; }  // JSON text has none; the interface asks
+    bool null() { return put(nullptr), true; }
+    bool boolean(bool v) { return put(v), true; }
+    bool number_integer(Json::number_integer_t v) { return put(v), true; }
+    bool number_unsigned(Json::number_unsigned_t v) { return put(v), true; }
+    bool number_float(Json::number_float_t v, const std::string&) { return put(v), true; }
+    bool string(std::string& v) { return put(std::move(v)), true; }
+    bool binary(Json::binary_t& v) { return put(std::move(v)), true; }  // JSON text has none; the interface asks
     bool start_object(std::size_t) { return open(Json::object(), true); }
     bool start_array(std::size_t) { return open(Json::array(), false); }
     bool key(std::string& k)
